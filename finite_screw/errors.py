@@ -1,0 +1,66 @@
+"""The exceptions finite-screw raises.
+
+Every error subclasses ``ValueError`` or ``KeyError`` so that callers who
+catch the builtin types keep working, and every message names the argument,
+file or element at fault.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+__all__ = [
+    "InvalidInputError",
+    "HalfTurnError",
+    "URDFError",
+    "NotFoundError",
+    "FrameNotFoundError",
+    "JointNotFoundError",
+    "RobotNotFoundError",
+]
+
+
+class InvalidInputError(ValueError):
+    """An argument has the wrong shape, a non-finite entry, or a bad value."""
+
+
+class HalfTurnError(InvalidInputError):
+    """The plain quasi-vector (Eq. 3) is infinite: the rotation is a half-turn."""
+
+
+class URDFError(InvalidInputError):
+    """A URDF cannot be turned into a kinematic tree.
+
+    The message names the file (or ``<string>``) and the element at fault.
+    """
+
+
+class NotFoundError(KeyError):
+    """A name is not known; the message lists the closest known names."""
+
+    def __init__(self, kind: str, name: str, known: Iterable[str]):
+        known = list(known)
+        close = difflib.get_close_matches(str(name), known, n=5, cutoff=0.4)
+        hint = f"; closest: {', '.join(close)}" if close else ""
+        self.name = name
+        self.message = f"unknown {kind} {name!r} ({len(known)} known{hint})"
+        super().__init__(self.message)
+
+    def __str__(self) -> str:  # KeyError would quote the whole message
+        return self.message
+
+
+class FrameNotFoundError(NotFoundError):
+    def __init__(self, name: str, known: Iterable[str]):
+        super().__init__("frame", name, known)
+
+
+class JointNotFoundError(NotFoundError):
+    def __init__(self, name: str, known: Iterable[str]):
+        super().__init__("joint", name, known)
+
+
+class RobotNotFoundError(NotFoundError):
+    def __init__(self, name: str, known: Iterable[str]):
+        super().__init__("robot", name, known)
