@@ -272,6 +272,13 @@ class Robot:
             object.__setattr__(self, "_frame_lookup_cache", lookup)
         return lookup
 
+    def to_torch(self, dtype=None, device=None):
+        """The same model evaluated over torch tensors (differentiable; CUDA when
+        available). Needs ``pip install 'finite-screw[torch]'``."""
+        from .torch_backend import TorchRobot
+
+        return TorchRobot(self, dtype=dtype, device=device)
+
     def __repr__(self) -> str:
         return (f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, frames={len(self.frame_names)}, "
                 f"mimic={len(self.mimic)})")
