@@ -1,0 +1,255 @@
+"""Short names for the robots example-robot-data installs.
+
+>>> from finite_screw import robots
+>>> robots.urdf_path("panda")            # .../panda_description/urdf/panda.urdf
+>>> robots.end_effector("panda")         # 'panda_hand'
+>>> robot = robots.load("panda")         # a finite_screw.Robot
+
+The table lives in ``robots/registry.json`` (installed as the package
+``finite_screw.robot_data``); its paths are relative to example-robot-data's
+``robots/`` folder. The example-robot-data wheel ships data only, so that
+folder is found on disk, never by importing it, and nothing here touches
+the network. ``FINITE_SCREW_ROBOTS_DIR`` points elsewhere if needed.
+
+A few hand-written URDFs that need no example-robot-data ship with
+finite-screw itself; :func:`test_urdf_path` finds them.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import importlib.resources
+import json
+import os
+import site
+import sys
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+from .errors import NotFoundError, RobotNotFoundError
+
+__all__ = [
+    "KINDS",
+    "ROBOTS_DIR_ENV",
+    "RobotInfo",
+    "check_registry",
+    "end_effector",
+    "examples_robot_data_dir",
+    "info",
+    "load",
+    "names",
+    "test_urdf_names",
+    "test_urdf_path",
+    "urdf_path",
+]
+
+KINDS = ("arm", "legged", "humanoid", "hand", "mobile_manipulator", "aerial", "other")
+ROBOTS_DIR_ENV = "FINITE_SCREW_ROBOTS_DIR"
+
+# Where example-robot-data's cmeel wheel puts its URDFs, below site-packages.
+_ERD_SUBDIR = Path("cmeel.prefix", "share", "example-robot-data", "robots")
+_INSTALL_HINT = "pip install 'finite-screw[validation]' (or just: pip install example-robot-data)"
+
+
+@dataclass(frozen=True)
+class RobotInfo:
+    """One registry entry. ``path`` is absolute once example-robot-data is found."""
+
+    name: str
+    path: Path
+    end_effector: str | None
+    family: str
+    kind: str
+
+
+# --------------------------------------------------------------------------
+# The registry file
+# --------------------------------------------------------------------------
+
+
+@lru_cache(maxsize=1)
+def _entries() -> tuple[dict, ...]:
+    text = (importlib.resources.files("finite_screw.robot_data") / "registry.json").read_text("utf-8")
+    return tuple(json.loads(text)["robots"])
+
+
+@lru_cache(maxsize=1)
+def _by_name() -> dict[str, dict]:
+    return {entry["name"]: entry for entry in _entries()}
+
+
+def _entry(name: str) -> dict:
+    try:
+        return _by_name()[name]
+    except KeyError:
+        raise RobotNotFoundError(name, names()) from None
+
+
+def names() -> list[str]:
+    """Every registered robot name, sorted."""
+    return sorted(_by_name())
+
+
+# --------------------------------------------------------------------------
+# Finding example-robot-data
+# --------------------------------------------------------------------------
+
+
+def examples_robot_data_dir() -> Path:
+    """example-robot-data's ``robots/`` folder.
+
+    Looked up, in order: ``$FINITE_SCREW_ROBOTS_DIR``; the installed
+    distribution's files; ``cmeel.prefix/...`` under every ``sys.path`` and
+    site-packages folder. Raises ``FileNotFoundError`` with install advice.
+    """
+    override = os.environ.get(ROBOTS_DIR_ENV)
+    if override:
+        path = Path(override).expanduser()
+        if not path.is_dir():
+            raise FileNotFoundError(f"{ROBOTS_DIR_ENV}={override!r} is not a folder")
+        return path
+
+    candidates: list[Path] = []
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+        candidates.append(Path(dist.locate_file(_ERD_SUBDIR)))
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    folders = list(sys.path)
+    try:
+        folders += site.getsitepackages() + [site.getusersitepackages()]
+    except AttributeError:  # some virtualenv builds strip these
+        pass
+    candidates += [Path(folder) / _ERD_SUBDIR for folder in folders if folder]
+
+    for path in candidates:
+        if path.is_dir():
+            return path
+    raise FileNotFoundError(
+        f"example-robot-data is not installed (looked for {_ERD_SUBDIR} on sys.path); "
+        f"{_INSTALL_HINT}, or set {ROBOTS_DIR_ENV} to its robots/ folder"
+    )
+
+
+# --------------------------------------------------------------------------
+# Lookups
+# --------------------------------------------------------------------------
+
+
+def urdf_path(name: str) -> Path:
+    """The URDF file of robot ``name``."""
+    path = examples_robot_data_dir() / _entry(name)["path"]
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"robot {name!r}: {path} is missing; is this example-robot-data version too old? {_INSTALL_HINT}"
+        )
+    return path
+
+
+def info(name: str) -> RobotInfo:
+    """Everything the registry knows about robot ``name``."""
+    entry = _entry(name)
+    return RobotInfo(
+        name=entry["name"],
+        path=urdf_path(name),
+        end_effector=entry["end_effector"],
+        family=entry["family"],
+        kind=entry["kind"],
+    )
+
+
+def end_effector(name: str) -> str | None:
+    """The default end-effector link of robot ``name``, or ``None``."""
+    return _entry(name)["end_effector"]
+
+
+def load(name: str, **kwargs):
+    """``Robot.from_urdf(urdf_path(name), **kwargs)``."""
+    from .robot import Robot  # late: robot.py imports much more than we need
+
+    return Robot.from_urdf(urdf_path(name), **kwargs)
+
+
+# --------------------------------------------------------------------------
+# Hand-written test URDFs, shipped with finite-screw
+# --------------------------------------------------------------------------
+
+
+def _test_urdf_dir() -> Path:
+    return Path(os.fspath(importlib.resources.files("finite_screw.robot_data") / "urdf"))
+
+
+def test_urdf_names() -> list[str]:
+    """The hand-written URDFs shipped in ``robots/urdf/``, sorted."""
+    return sorted(p.stem for p in _test_urdf_dir().glob("*.urdf"))
+
+
+def test_urdf_path(name: str) -> Path:
+    """The path of a shipped hand-written URDF, e.g. ``"planar_2r"``."""
+    path = _test_urdf_dir() / f"{name}.urdf"
+    if not path.is_file():
+        raise NotFoundError("test URDF", name, test_urdf_names())
+    return path
+
+
+# Not tests, despite the names: stop pytest collecting them when a test
+# module imports them.
+test_urdf_names.__test__ = False
+test_urdf_path.__test__ = False
+
+
+# --------------------------------------------------------------------------
+# Self-check
+# --------------------------------------------------------------------------
+
+
+def check_registry() -> list[str]:
+    """Everything wrong with the registry; an empty list when it is sound.
+
+    Checks the table itself, and, when example-robot-data is installed, that
+    every path exists, every installed URDF has an entry, and every
+    end-effector is a link of its URDF.
+    """
+    from .urdf import parse_urdf  # late: only the check needs the parser
+
+    problems: list[str] = []
+    entries = _entries()
+    listed = [e.get("name") for e in entries]
+    if listed != sorted(listed):
+        problems.append("names are not sorted")
+    duplicates = sorted({n for n in listed if listed.count(n) > 1})
+    if duplicates:
+        problems.append(f"duplicate names: {', '.join(duplicates)}")
+    paths = [e.get("path") for e in entries]
+    for path in sorted({p for p in paths if paths.count(p) > 1}):
+        problems.append(f"{path} is listed twice")
+
+    for e in entries:
+        name = e.get("name")
+        if set(e) != {"name", "path", "family", "kind", "end_effector"}:
+            problems.append(f"{name}: keys are {sorted(e)}")
+            continue
+        if not name or name != name.lower() or not name.replace("_", "").isalnum():
+            problems.append(f"{name!r}: names are lowercase letters, digits and '_'")
+        if e["kind"] not in KINDS:
+            problems.append(f"{name}: kind {e['kind']!r} is not one of {', '.join(KINDS)}")
+        if e["kind"] in ("arm", "mobile_manipulator") and e["end_effector"] is None:
+            problems.append(f"{name}: an {e['kind']} needs an end_effector")
+
+    try:
+        root = examples_robot_data_dir()
+    except FileNotFoundError:
+        return problems  # nothing on disk to check against
+
+    installed = {p.relative_to(root).as_posix() for p in root.rglob("*.urdf")}
+    for path in sorted(installed - set(paths)):
+        problems.append(f"{path} is installed but not in the registry")
+    for e in entries:
+        if e.get("path") not in installed:
+            problems.append(f"{e.get('name')}: {e.get('path')} is not installed")
+        elif e.get("end_effector") is not None:
+            links = parse_urdf(root / e["path"]).links
+            if e["end_effector"] not in links:
+                problems.append(f"{e['name']}: end_effector {e['end_effector']!r} is not a link of {e['path']}")
+    return problems

@@ -1,0 +1,186 @@
+"""The robot registry: names, paths, end-effectors, and finding example-robot-data."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import site
+import sys
+import types
+from pathlib import Path
+
+import pytest
+
+from finite_screw import robots
+from finite_screw.errors import NotFoundError, RobotNotFoundError, URDFError
+from finite_screw.urdf import parse_urdf
+
+
+def _has_erd() -> bool:
+    try:
+        robots.examples_robot_data_dir()
+    except FileNotFoundError:
+        return False
+    return True
+
+
+needs_erd = pytest.mark.skipif(not _has_erd(), reason="example-robot-data is not installed")
+
+
+# --------------------------------------------------------------------------
+# The table itself (no example-robot-data needed)
+# --------------------------------------------------------------------------
+
+
+def test_names_sorted_unique_lowercase():
+    names = robots.names()
+    assert names == sorted(set(names))
+    assert len(names) == 69
+    assert all(n == n.lower() and " " not in n for n in names)
+    for expected in ("panda", "ur5", "ur3", "ur3_empty", "talos_full_v2", "tiago_dual", "pr2", "a1", "hector_quadrotor"):
+        assert expected in names
+
+
+def test_end_effector_choices():
+    assert robots.end_effector("panda") == "panda_hand"
+    assert robots.end_effector("ur5") == "tool0"
+    assert robots.end_effector("kinova") == "j2s6s200_end_effector"
+    assert robots.end_effector("pr2") == "r_gripper_tool_frame"
+    assert robots.end_effector("a1") is None
+
+
+def test_unknown_robot():
+    with pytest.raises(RobotNotFoundError) as info:
+        robots.end_effector("pandas")
+    assert isinstance(info.value, KeyError)
+    assert "panda" in str(info.value)  # the closest names are listed
+    with pytest.raises(RobotNotFoundError):
+        robots.urdf_path("nope")
+    with pytest.raises(RobotNotFoundError):
+        robots.info("nope")
+
+
+def test_check_registry_is_clean():
+    assert robots.check_registry() == []
+
+
+# --------------------------------------------------------------------------
+# Against the installed example-robot-data
+# --------------------------------------------------------------------------
+
+
+@needs_erd
+def test_registry_covers_every_installed_urdf():
+    root = robots.examples_robot_data_dir()
+    installed = {p.relative_to(root) for p in root.rglob("*.urdf")}
+    assert {robots.urdf_path(n).relative_to(root) for n in robots.names()} == installed
+
+
+@needs_erd
+def test_info():
+    i = robots.info("panda")
+    assert (i.name, i.end_effector, i.family, i.kind) == ("panda", "panda_hand", "panda", "arm")
+    assert i.path == robots.urdf_path("panda") and i.path.is_file()
+    with pytest.raises(AttributeError):
+        i.kind = "legged"  # frozen
+    for name in robots.names():
+        assert robots.info(name).kind in robots.KINDS
+
+
+@needs_erd
+def test_ur3_names():
+    assert robots.urdf_path("ur3").name == "ur3_robot.urdf"
+    with pytest.raises(URDFError, match="no <link>"):
+        parse_urdf(robots.urdf_path("ur3_empty"))
+
+
+@needs_erd
+def test_end_effectors_are_links():
+    # check_registry does this too; here the failure names the robot.
+    for name in robots.names():
+        ee = robots.end_effector(name)
+        if ee is not None:
+            assert ee in parse_urdf(robots.urdf_path(name)).links, name
+
+
+# --------------------------------------------------------------------------
+# Finding example-robot-data
+# --------------------------------------------------------------------------
+
+
+def test_env_override(tmp_path, monkeypatch):
+    (tmp_path / "panda_description" / "urdf").mkdir(parents=True)
+    fake = tmp_path / "panda_description" / "urdf" / "panda.urdf"
+    fake.write_text('<robot name="p"><link name="a"/></robot>')
+    monkeypatch.setenv(robots.ROBOTS_DIR_ENV, str(tmp_path))
+    assert robots.examples_robot_data_dir() == tmp_path
+    assert robots.urdf_path("panda") == fake
+    with pytest.raises(FileNotFoundError, match="ur5_robot.urdf is missing"):
+        robots.urdf_path("ur5")
+
+
+def test_env_override_must_exist(tmp_path, monkeypatch):
+    monkeypatch.setenv(robots.ROBOTS_DIR_ENV, str(tmp_path / "nope"))
+    with pytest.raises(FileNotFoundError, match=robots.ROBOTS_DIR_ENV):
+        robots.examples_robot_data_dir()
+
+
+def test_not_installed(monkeypatch):
+    def missing(name):
+        raise importlib.metadata.PackageNotFoundError(name)
+
+    monkeypatch.delenv(robots.ROBOTS_DIR_ENV, raising=False)
+    monkeypatch.setattr(importlib.metadata, "distribution", missing)
+    monkeypatch.setattr(sys, "path", [])
+    monkeypatch.setattr(site, "getsitepackages", lambda: [])
+    monkeypatch.setattr(site, "getusersitepackages", lambda: "/nonexistent")
+    with pytest.raises(FileNotFoundError, match=r"pip install 'finite-screw\[validation\]'"):
+        robots.examples_robot_data_dir()
+    # The table still checks out without the data.
+    assert robots.check_registry() == []
+
+
+@needs_erd
+def test_found_through_sys_path(monkeypatch):
+    # Without the distribution metadata, the sys.path scan finds it.
+    real = robots.examples_robot_data_dir()
+    site_packages = real.parents[3]
+
+    def missing(name):
+        raise importlib.metadata.PackageNotFoundError(name)
+
+    monkeypatch.delenv(robots.ROBOTS_DIR_ENV, raising=False)
+    monkeypatch.setattr(importlib.metadata, "distribution", missing)
+    monkeypatch.setattr(sys, "path", [str(site_packages)])
+    assert robots.examples_robot_data_dir() == real
+
+
+# --------------------------------------------------------------------------
+# load() and the shipped test URDFs
+# --------------------------------------------------------------------------
+
+
+@needs_erd
+def test_load_forwards_to_robot_from_urdf(monkeypatch):
+    # A stand-in Robot, so this does not depend on finite_screw.robot.
+    calls = []
+
+    class Robot:
+        @classmethod
+        def from_urdf(cls, source, **kwargs):
+            calls.append((source, kwargs))
+            return "robot"
+
+    monkeypatch.setitem(sys.modules, "finite_screw.robot", types.SimpleNamespace(Robot=Robot))
+    assert robots.load("ur5", mimic=False, floating_base=True) == "robot"
+    assert calls == [(robots.urdf_path("ur5"), {"mimic": False, "floating_base": True})]
+
+
+def test_test_urdfs():
+    assert robots.test_urdf_names() == ["planar_2r", "tree_all_types"]
+    for name in robots.test_urdf_names():
+        path = robots.test_urdf_path(name)
+        assert isinstance(path, Path) and path.is_file()
+        assert parse_urdf(path).name == name
+    with pytest.raises(NotFoundError, match="planar_2r"):
+        robots.test_urdf_path("planar_2")
+    assert "planar_2r" not in robots.names()  # the registry is example-robot-data only
