@@ -1,0 +1,207 @@
+"""The ``finite-screw`` command.
+
+::
+
+    finite-screw list
+    finite-screw fk panda --q 0 0.3 0 -1.5 0 1.8 0.8 0.02 --frame panda_hand
+    finite-screw validate --robots panda,tiago --configs 64 --out results
+    finite-screw bench --robots panda --out results
+
+``validate`` exits 0 when finite-screw agrees with Pinocchio on every robot
+both load, 1 on any disagreement (or if either of the two raises while
+computing a robot it loaded), 2 on a usage error (bad option, unknown robot).
+A robot that finite-screw or Pinocchio cannot load is listed under "Load
+failures" in agreement.md and does not change the exit status.
+Disagreements of the pytorch-kinematics pairs are reported, not fatal: that
+peer's float32 parse is its own business.
+
+Heavy modules (the peers, matplotlib, tqdm) are imported only by the
+subcommand that needs them, so ``finite-screw list`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+
+import numpy as np
+
+__all__ = ["main", "build_parser"]
+
+_PEERS = ("pinocchio", "pytorch-kinematics")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="finite-screw",
+        description="Robot kinematics with finite screws, validated against "
+                    "Pinocchio and pytorch-kinematics.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    sub.add_parser("list", help="the registered robots: family, kind, end effector, nq")
+
+    fk = sub.add_parser("fk", help="print the pose of one frame")
+    fk.add_argument("robot", help="a registry name (see `list`) or a URDF path")
+    fk.add_argument("--q", type=float, nargs="+", metavar="Q",
+                    help="joint values in the robot's q order (default: all zero)")
+    fk.add_argument("--frame", help="link frame (default: the registry's end effector, "
+                                    "else the last link)")
+
+    v = sub.add_parser("validate", help="compare finite-screw with the peers, write agreement.*")
+    v.add_argument("--robots", default="all",
+                   help="'all', or comma-separated registry names and URDF paths")
+    v.add_argument("--configs", type=int, default=1000, help="configurations per robot")
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--peers", default=",".join(_PEERS),
+                   help="comma-separated subset of: " + ", ".join(_PEERS))
+    v.add_argument("--fk-tol", type=float, default=1e-10,
+                   help="FK tolerance of the float64 pair finite-screw vs pinocchio "
+                        "(pairs with pytorch-kinematics keep 1e-5)")
+    v.add_argument("--jac-tol", type=float, default=1e-9,
+                   help="Jacobian tolerance of the float64 pair (idem)")
+    v.add_argument("--mimic", choices=("independent", "followed", "both"), default="both",
+                   help="independent: followers are DoFs (all pairs); followed: finite-screw "
+                        "and pinocchio follow leaders; both (default): independent on every "
+                        "robot plus followed on robots with mimic joints")
+    v.add_argument("--out", default="results", help="output folder")
+
+    b = sub.add_parser("bench", help="time finite-screw against the peers (validation.bench)")
+    b.add_argument("--robots", default=None, help="comma-separated robots (default: bench's)")
+    b.add_argument("--batch", default=None, help="batch sizes (default: bench's)")
+    b.add_argument("--quantities", default=None, help="what to time (default: bench's)")
+    b.add_argument("--out", default="results", help="output folder")
+    return p
+
+
+def _cmd_list(args) -> int:
+    from . import robots
+
+    import warnings
+
+    rows = []
+    for name in robots.names():
+        info = robots.info(name)
+        try:
+            with warnings.catch_warnings():  # how a URDF was read is not for a listing
+                warnings.simplefilter("ignore")
+                robot = robots.load(name)
+            nq, nv = str(robot.nq), str(robot.nv)
+        except Exception as exc:  # e.g. example-robot-data's empty ur3.urdf
+            nq, nv = "-", f"({type(exc).__name__})"
+        rows.append((name, info.family, info.kind, info.end_effector or "-", nq, nv))
+    head = ("name", "family", "kind", "end_effector", "nq", "nv")
+    width = [max(len(r[i]) for r in rows + [head]) for i in range(len(head))]
+    for r in [head] + rows:
+        print("  ".join(c.ljust(w) for c, w in zip(r, width)).rstrip())
+    return 0
+
+
+def _load_robot(spec: str):
+    """A Robot and its registry end effector (None for a URDF path)."""
+    from pathlib import Path
+
+    from . import Robot, robots
+
+    if spec.endswith(".urdf") or Path(spec).is_file():
+        return Robot.from_urdf(spec), None
+    return robots.load(spec), robots.end_effector(spec)
+
+
+def _cmd_fk(args) -> int:
+    from .errors import NotFoundError
+
+    try:
+        robot, end = _load_robot(args.robot)
+    except (NotFoundError, FileNotFoundError) as exc:
+        print(f"finite-screw fk: {exc}", file=sys.stderr)
+        return 2
+    q = np.zeros(robot.nq) if args.q is None else np.asarray(args.q, dtype=float)
+    if q.shape != (robot.nq,):
+        print(f"finite-screw fk: {robot.name} needs {robot.nq} values for --q "
+              f"({', '.join(robot.joint_names)}), got {q.size}", file=sys.stderr)
+        return 2
+    frame = args.frame or end or robot.frame_names[-1]
+    try:
+        T = robot.forward_kinematics(q)[robot.frame_index(frame)]
+    except NotFoundError as exc:
+        print(f"finite-screw fk: {exc}", file=sys.stderr)
+        return 2
+    with np.printoptions(precision=6, suppress=True):
+        print(f"{robot.name}: pose of {frame!r} in {robot.frame_names[0]!r}")
+        print(T)
+        print(f"xyz = {T[:3, 3]}")
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    try:
+        import validation
+        from validation.harness import resolve_robots
+    except ImportError as exc:
+        print(f"finite-screw validate: {exc}", file=sys.stderr)
+        return 2
+    peers = tuple(p.strip() for p in args.peers.split(",") if p.strip())
+    unknown = [p for p in peers if p not in _PEERS]
+    if unknown or args.configs < 1:
+        why = (f"unknown peer(s) {', '.join(unknown)}; choose from {', '.join(_PEERS)}"
+               if unknown else "--configs must be >= 1")
+        print(f"finite-screw validate: {why}", file=sys.stderr)
+        return 2
+    try:
+        robots = resolve_robots(args.robots)  # before any work: fail fast on a typo
+    except (KeyError, FileNotFoundError) as exc:
+        print(f"finite-screw validate: {exc.args[0] if isinstance(exc, KeyError) else exc}",
+              file=sys.stderr)
+        return 2
+    if not robots:
+        print("finite-screw validate: no robots given", file=sys.stderr)
+        return 2
+
+    command = "finite-screw " + " ".join(shlex.quote(a) for a in args.argv)
+    result = validation.run_validation(
+        args.robots, configs=args.configs, seed=args.seed, peers=peers, fk_tol=args.fk_tol,
+        jac_tol=args.jac_tol, mimic=args.mimic, progress=True, command=command)
+    files = validation.write_report(result, args.out)
+
+    fsp = result.pair()
+    print(f"{len({r.robot for r in result.records})} robots, {args.configs} configurations each, "
+          f"mimic={args.mimic}; {result.environment['runtime_s']} s")
+    for a, b in (("finite-screw", "pinocchio"), ("finite-screw", "pytorch-kinematics"),
+                 ("pinocchio", "pytorch-kinematics")):
+        rs = result.pair(a, b)
+        if rs:
+            w = max(rs, key=lambda r: r.max_error / r.tolerance)
+            print(f"  {a} vs {b}: {sum(r.agrees for r in rs)}/{len(rs)} records agree; "
+                  f"worst {w.max_error:.2e} ({w.robot}, {w.quantity}, tolerance {w.tolerance:.0e})")
+    for f in result.load_failures:
+        print(f"  {f.stage} failure: {f.robot} in {f.system} ({f.mimic}): "
+              f"{' '.join(f.error.split())[:120]}")
+    print("  wrote " + ", ".join(str(p) for p in files.values()))
+    if not fsp:
+        print("  (finite-screw and pinocchio were compared on no robot)")
+    return 0 if result.finite_screw_agrees else 1
+
+
+def _cmd_bench(args) -> int:
+    try:
+        from validation import bench
+    except ImportError as exc:
+        print(f"finite-screw bench: validation.bench is not available ({exc}); "
+              "pip install 'finite-screw[validation]'", file=sys.stderr)
+        return 2
+    status = bench.main(args)  # the parsed options: robots, batch, quantities, out
+    return 0 if status is None else int(status)
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser().parse_args(argv)  # exits 2 on a usage error
+    args.argv = argv
+    handler = {"list": _cmd_list, "fk": _cmd_fk, "validate": _cmd_validate,
+               "bench": _cmd_bench}[args.command]
+    return handler(args)
+
+
+if __name__ == "__main__":  # python -m finite_screw.cli
+    sys.exit(main())

@@ -1,0 +1,84 @@
+"""The ``finite-screw`` command, run in-process through ``main([...])``."""
+
+from __future__ import annotations
+
+import json
+import sys
+import types
+
+import pytest
+
+from finite_screw.cli import main
+from validation.report import FILES
+
+
+def test_validate_panda_exits_0_and_writes_the_four_files(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["validate", "--robots", "panda", "--configs", "8", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted(FILES)
+    data = json.loads((out / "agreement.json").read_text())
+    pairs = {(r["a"], r["b"]) for r in data["records"]}
+    assert len(pairs) == 3  # all three pairs tabled
+    assert data["environment"]["configs_per_robot"] == 8
+    assert "validate --robots panda" in data["environment"]["command"]
+    assert "finite-screw vs pinocchio" in capsys.readouterr().out
+
+
+def test_an_impossible_tolerance_exits_1(tmp_path):
+    args = ["validate", "--robots", "panda", "--configs", "4", "--peers", "pinocchio",
+            "--fk-tol", "1e-300", "--jac-tol", "1e-300", "--out", str(tmp_path)]
+    assert main(args) == 1
+    md = (tmp_path / "agreement.md").read_text()
+    assert "**disagrees**" in md
+
+
+def test_unknown_robot_exits_2_before_writing(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["validate", "--robots", "panda,no_such_robot", "--out", str(out)]) == 2
+    assert "no_such_robot" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [["validate", "--configs", "many"],
+                                  ["validate", "--mimic", "sometimes"],
+                                  ["frobnicate"]])
+def test_usage_errors_exit_2(argv):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+
+
+def test_unknown_peer_exits_2(tmp_path):
+    assert main(["validate", "--robots", "panda", "--peers", "drake",
+                 "--out", str(tmp_path)]) == 2
+
+
+def test_fk_prints_the_pose(capsys):
+    assert main(["fk", "panda", "--frame", "panda_link0"]) == 0
+    out = capsys.readouterr().out
+    assert "panda_link0" in out and "xyz" in out
+    assert main(["fk", "panda", "--q", "1", "2"]) == 2  # wrong number of values
+    assert main(["fk", "panda", "--frame", "nope"]) == 2
+
+
+def test_list_shows_the_registry(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].split() == ["name", "family", "kind", "end_effector", "nq", "nv"]
+    panda = next(line.split() for line in out.splitlines() if line.startswith("panda "))
+    assert panda[3] == "panda_hand" and panda[4] == "8"  # the finger mimic followed
+
+
+def test_bench_delegates_to_validation_bench(monkeypatch):
+    seen = {}
+    fake = types.ModuleType("validation.bench")
+    fake.main = lambda args: seen.setdefault("args", args) and 0
+    monkeypatch.setitem(sys.modules, "validation.bench", fake)
+    import validation
+
+    monkeypatch.setattr(validation, "bench", fake, raising=False)
+    assert main(["bench", "--robots", "panda", "--batch", "1,64", "--quantities", "fk",
+                 "--out", "somewhere"]) == 0
+    a = seen["args"]
+    assert (a.robots, a.batch, a.quantities, a.out) == ("panda", "1,64", "fk", "somewhere")
+

@@ -1,0 +1,25 @@
+"""A pytest fixture for projects that check their URDFs against the peers.
+
+Enable it in a ``conftest.py``::
+
+    pytest_plugins = ["validation.pytest_plugin"]
+
+    def test_my_robot(kinematics_agree):
+        kinematics_agree("my_robot.urdf")                  # vs Pinocchio
+        kinematics_agree("my_robot.urdf", peers=("pinocchio", "pytorch-kinematics"))
+
+The fixture is :func:`validation.assert_agrees`; a failure is an
+``AssertionError`` naming the worst disagreement, so pytest reports it as a
+test failure, not an error.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture
+def kinematics_agree():
+    from .harness import assert_agrees
+
+    return assert_agrees

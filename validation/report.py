@@ -1,0 +1,304 @@
+"""Write a :class:`~validation.harness.Result` as agreement.{md,csv,json,png}.
+
+Every file is written atomically: into a temporary file in the output
+folder, then ``os.replace``-d over the final name.  A reader (or a crash, or
+an exception in a writer) never sees a half-written report; at worst an old
+complete file stays in place.
+
+``agreement.json`` is ``{"environment", "records", "load_failures",
+"skipped", "notes"}``: records as :class:`~validation.harness.Record`
+(``robot a b quantity configs max_error median_error p99_error tolerance
+agrees outlier mimic``, plus ``worst_frame`` and ``worst_regime``), load
+failures as ``robot system error`` plus ``mimic`` and ``stage`` ('load' or
+'compute').  A non-finite error (a system returned NaN) is written as the
+string ``"inf"``, keeping the file strict JSON.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+from dataclasses import asdict, fields
+from pathlib import Path
+
+from . import compare
+from .harness import Record, Result
+
+__all__ = ["write_atomic", "write_report", "markdown", "FILES"]
+
+FILES = ("agreement.md", "agreement.csv", "agreement.json", "agreement.png")
+PAIRS = (("finite-screw", "pinocchio"), ("finite-screw", "pytorch-kinematics"),
+         ("pinocchio", "pytorch-kinematics"))
+_SHORT = {"fk_position": "FK position (m)", "fk_rotation": "FK rotation (rad)",
+          "jacobian_world": "J world", "jacobian_local": "J local",
+          "jacobian_local_world_aligned": "J local_world_aligned"}
+_ZERO_FLOOR = 1e-17  # where an exact 0 is drawn on the log axis
+
+
+def write_atomic(path, write, binary: bool = False) -> Path:
+    """Call ``write(file)`` on a temporary file, then move it onto ``path``.
+
+    On any exception the temporary file is removed and the exception
+    propagates; ``path`` is untouched.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else
+                                                        {"encoding": "utf-8", "newline": ""})) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        # mkstemp creates 0600; give the file the permissions open() would.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def _num(x) -> str:
+    if x is None:
+        return ""
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    return f"{x:.2e}" if isinstance(x, float) else str(x)
+
+
+def _json_safe(obj):
+    """Non-finite floats become the strings 'inf' / 'nan' (strict JSON)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+def _one_line(text: str, limit: int = 160) -> str:
+    text = " ".join(str(text).split()).replace("|", "\\|")
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+# --------------------------------------------------------------------------
+# Markdown
+
+
+def markdown(result: Result) -> str:
+    env = result.environment
+    recs = result.records
+    lines = ["# finite-screw agreement report", ""]
+
+    fsp = result.pair()
+    fs_robots = sorted({r.robot for r in fsp})
+    bad = result.disagreements()
+    crashed = result.compute_failures()
+    if not fsp:
+        verdict = "finite-screw and Pinocchio were not compared on any robot."
+    elif result.finite_screw_agrees:
+        verdict = (f"finite-screw **agrees** with Pinocchio on all {len(fs_robots)} robots "
+                   f"both load ({len(fsp)} records, every quantity within tolerance).")
+    else:
+        worst = max(bad, key=lambda r: r.max_error / r.tolerance) if bad else None
+        verdict = (f"finite-screw **disagrees** with Pinocchio: {len(bad)} record(s) over "
+                   f"tolerance on {len({r.robot for r in bad})} robot(s)"
+                   + (f", {len(crashed)} compute failure(s)" if crashed else "")
+                   + (f"; worst {worst.robot} {worst.quantity} ({worst.mimic}) "
+                      f"{worst.max_error:.2e} > {worst.tolerance:.0e}" if worst else "") + ".")
+    fs_failed = sorted({f.robot for f in result.load_failures if f.system == "finite-screw"})
+    if fs_failed:
+        verdict += f" finite-screw could not load: {', '.join(fs_failed)}."
+    lines += [f"**Verdict:** {verdict}", ""]
+
+    lines += ["## Environment", "", "| | |", "|---|---|"]
+    for k, v in env.items():
+        if k != "tolerances":
+            lines.append(f"| {k} | `{_one_line(v, 300)}` |")
+    lines.append("")
+
+    tol = env.get("tolerances", {})
+    lines += ["## Tolerances", "",
+              "| pair | FK (m, rad) | Jacobians | why |", "|---|---|---|---|",
+              f"| finite-screw vs pinocchio | {_num(tol.get('float64 pairs, FK'))} | "
+              f"{_num(tol.get('float64 pairs, Jacobian'))} | both parse and compute in float64 "
+              "(set by `--fk-tol` / `--jac-tol`) |",
+              f"| any pair with pytorch-kinematics | {_num(tol.get('pairs with pytorch-kinematics'))}"
+              f" | {_num(tol.get('pairs with pytorch-kinematics'))} | it rounds every URDF offset "
+              "to float32 (u = 6e-8) before computing in float64: ~10 joints x u x lever arms "
+              "of ~2 m bound it near 1e-6; measured ~1e-7 (panda). Not scaled by the options. |",
+              "",
+              "Per configuration the error is the max over frames (FK: distance of the origins; "
+              "rotation: geodesic angle of R_a^T R_b via atan2) or over frames and entries "
+              "(Jacobians, rows (v; w)). Figures are max / median / p99 over configurations.",
+              "",
+              "**Mimic joints.** `independent`: every system treats mimic followers as their own "
+              "DoF (all three pairs comparable). `followed`: finite-screw and Pinocchio "
+              "(`mimic=True`) drive followers from their leaders; pytorch-kinematics cannot, so "
+              "it is skipped on robots with mimic joints (see Skipped).", ""]
+
+    lines += ["## Summary per pair", "",
+              "| pair | mimic | quantity | robots | agree | worst max error | at robot | tolerance |",
+              "|---|---|---|---|---|---|---|---|"]
+    for a, b in PAIRS:
+        for mode in ("independent", "followed"):
+            for q in compare.QUANTITIES:
+                rs = [r for r in recs if (r.a, r.b) == (a, b) and r.mimic == mode
+                      and r.quantity == q]
+                if not rs:
+                    continue
+                w = max(rs, key=lambda r: r.max_error)
+                lines.append(f"| {a} vs {b} | {mode} | {q} | {len(rs)} | "
+                             f"{sum(r.agrees for r in rs)} | {_num(w.max_error)} | {w.robot} | "
+                             f"{_num(w.tolerance)} |")
+    lines.append("")
+
+    lines += ["## Per robot", "",
+              "Max error per quantity (`-`: not supported by a system of the pair); "
+              "a cell marked **x** is over tolerance.", "",
+              "| robot | mimic | pair | configs | " + " | ".join(_SHORT[q] for q in compare.QUANTITIES)
+              + " | agrees | outlier |",
+              "|---|---|---|---|" + "---|" * len(compare.QUANTITIES) + "---|---|"]
+    robots = sorted({r.robot for r in recs})
+    for robot in robots:
+        for mode in ("independent", "followed"):
+            for a, b in PAIRS:
+                rs = {r.quantity: r for r in recs if r.robot == robot and r.mimic == mode
+                      and (r.a, r.b) == (a, b)}
+                if not rs:
+                    continue
+                cells = []
+                for q in compare.QUANTITIES:
+                    r = rs.get(q)
+                    cells.append("-" if r is None else
+                                 _num(r.max_error) + ("" if r.agrees else " **x**"))
+                outliers = sorted({r.outlier for r in rs.values() if r.outlier})
+                n = next(iter(rs.values())).configs
+                lines.append(f"| {robot} | {mode} | {a} vs {b} | {n} | " + " | ".join(cells)
+                             + f" | {'yes' if all(r.agrees for r in rs.values()) else 'NO'} | "
+                             f"{', '.join(outliers)} |")
+    lines.append("")
+
+    lines += ["## Load failures", ""]
+    if result.load_failures:
+        lines += ["| robot | system | mimic | stage | error |", "|---|---|---|---|---|"]
+        for f in result.load_failures:
+            lines.append(f"| {f.robot} | {f.system} | {f.mimic} | {f.stage} | {_one_line(f.error)} |")
+    else:
+        lines.append("None.")
+    lines.append("")
+
+    lines += ["## Skipped", ""]
+    if result.skipped:
+        lines += ["| robot | system | mimic | reason |", "|---|---|---|---|"]
+        for s in result.skipped:
+            lines.append(f"| {s.robot} | {s.system} | {s.mimic} | {_one_line(s.reason)} |")
+    else:
+        lines.append("None.")
+    lines.append("")
+
+    lines += ["## Outliers", "",
+              "Where two systems agree and the third disagrees with both, the third is named.", ""]
+    out = sorted({(r.robot, r.mimic, r.quantity, r.outlier) for r in recs if r.outlier})
+    if out:
+        lines += ["| robot | mimic | quantity | outlier |", "|---|---|---|---|"]
+        lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in out]
+    else:
+        lines.append("None.")
+    lines.append("")
+
+    if result.notes:
+        lines += ["## Notes", ""] + [f"- {_one_line(n, 400)}" for n in result.notes] + [""]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------
+# CSV / JSON / PNG
+
+
+def _write_csv(result: Result, f) -> None:
+    names = [fl.name for fl in fields(Record)]
+    w = csv.DictWriter(f, fieldnames=names, lineterminator="\n")
+    w.writeheader()
+    for r in result.records:
+        w.writerow(asdict(r))
+
+
+def _write_json(result: Result, f) -> None:
+    json.dump(_json_safe(result.to_dict()), f, indent=1, allow_nan=False)
+    f.write("\n")
+
+
+def _write_png(result: Result, f) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")  # no display; safe in CI
+    import matplotlib.pyplot as plt
+
+    recs = result.records
+    rows = sorted({(r.robot, r.mimic) for r in recs}, key=lambda x: (x[0], x[1] != "independent"))
+    labels = [rb if m == "independent" else f"{rb} (followed)" for rb, m in rows]
+    index = {row: i for i, row in enumerate(rows)}
+    quantities = [q for q in compare.QUANTITIES if any(r.quantity == q for r in recs)] or ["fk_position"]
+    colors = {PAIRS[0]: "tab:blue", PAIRS[1]: "tab:orange", PAIRS[2]: "tab:green"}
+    height = max(3.0, 1.2 + 0.22 * len(rows))
+    fig, axes = plt.subplots(1, len(quantities), figsize=(3.4 * len(quantities) + 1.5, height),
+                             sharey=True, squeeze=False)
+    for ax, q in zip(axes[0], quantities):
+        for k, pair in enumerate(PAIRS):
+            rs = [r for r in recs if (r.a, r.b) == pair and r.quantity == q]
+            if not rs:
+                continue
+            y = [index[(r.robot, r.mimic)] + (k - 1) * 0.25 for r in rs]
+            lo = [max(r.median_error, _ZERO_FLOOR) for r in rs]
+            hi = [max(min(r.max_error, 1e3), _ZERO_FLOOR) for r in rs]
+            p99 = [max(min(r.p99_error, 1e3), _ZERO_FLOOR) for r in rs]
+            ax.hlines(y, lo, hi, color=colors[pair], lw=1.5)
+            ax.plot(lo, y, "o", ms=2.5, color=colors[pair])
+            ax.plot(p99, y, "|", ms=5, color=colors[pair])
+            ax.plot(hi, y, ">", ms=3.5, color=colors[pair],
+                    label=f"{pair[0]} vs {pair[1]}")
+            bad = [(h, yy) for h, yy, r in zip(hi, y, rs) if not r.agrees]
+            if bad:
+                ax.plot(*zip(*bad), "x", ms=7, color="red")
+            ax.axvline(rs[0].tolerance, color=colors[pair], ls="--", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_title(_SHORT[q], fontsize=9)
+        ax.grid(True, axis="x", which="major", alpha=0.3)
+        ax.tick_params(labelsize=7)
+    axes[0][0].set_yticks(range(len(rows)))
+    axes[0][0].set_yticklabels(labels, fontsize=7)
+    axes[0][0].set_ylim(len(rows) - 0.5, -0.5)
+    handles, names = axes[0][0].get_legend_handles_labels()
+    fig.suptitle("Error per robot: median (o), p99 (|), max (>); dashed: tolerance; red x: over "
+                 f"tolerance; exact 0 drawn at {_ZERO_FLOOR:g}", fontsize=9)
+    if handles:
+        fig.legend(handles, names, loc="lower center", ncol=3, fontsize=8)
+    fig.tight_layout(rect=(0, (0.5 / height) if handles else 0, 1, 1 - 0.35 / height))
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    f.write(buf.getvalue())
+
+
+def write_report(result: Result, out_dir) -> dict[str, Path]:
+    """Write the four files into ``out_dir`` (created if needed)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    text = markdown(result)
+    return {
+        "md": write_atomic(out / "agreement.md", lambda f: f.write(text)),
+        "csv": write_atomic(out / "agreement.csv", lambda f: _write_csv(result, f)),
+        "json": write_atomic(out / "agreement.json", lambda f: _write_json(result, f)),
+        "png": write_atomic(out / "agreement.png", lambda f: _write_png(result, f), binary=True),
+    }
