@@ -279,6 +279,14 @@ class FiniteScrew:
         Computed in homogeneous form (bilinear, no division), so exact where
         Eq. 13's denominator vanishes (the product is a half-turn).
         """
+        if not isinstance(other, FiniteScrew):
+            raise InvalidInputError(f"other: expected a FiniteScrew, got {type(other).__name__}")
+        try:
+            np.broadcast_shapes(self.batch_shape, other.batch_shape)
+        except ValueError:
+            raise InvalidInputError(
+                f"other: batch shape {other.batch_shape} does not broadcast with {self.batch_shape}"
+            ) from None
         return FiniteScrew(_normalize(_product(self.homogeneous, other.homogeneous)))
 
     def inverse(self) -> "FiniteScrew":
