@@ -1,0 +1,156 @@
+"""Regenerate the README's results summary from the JSON files in results/.
+
+    python -m validation.summarize [--results results] [--readme README.md]
+
+The block between ``<!-- summary:start -->`` and ``<!-- summary:end -->`` is
+rewritten; nothing in it is typed by hand. A missing results file leaves its
+part out rather than inventing numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+from pathlib import Path
+
+START, END = "<!-- summary:start -->", "<!-- summary:end -->"
+
+
+def _load(path: Path):
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _agreement(data: dict) -> list[str]:
+    env = data["environment"]
+    records = data["records"]
+    robots = sorted({r["robot"] for r in records})
+    lines = [
+        "### Agreement ([results/agreement.md](results/agreement.md))",
+        "",
+        f"{len(robots)} robots, {env['configs_per_robot']} configurations each (seed {env['seed']}, "
+        f"{env['dtype']}), pin {env['pinocchio']}, pytorch-kinematics {env['pytorch-kinematics']}, "
+        f"{env['date_utc'][:10]}; `make validate` regenerates it.",
+        "",
+        "| pair | mimic | robots | records within tolerance | worst FK position (m) | worst FK rotation (rad) | worst Jacobian | tolerance FK / Jacobian |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    groups: dict[tuple, list[dict]] = {}
+    for r in records:
+        groups.setdefault((r["a"], r["b"], r["mimic"]), []).append(r)
+    for (a, b, mimic), rs in sorted(groups.items()):
+        def worst(prefix):
+            vals = [r["max_error"] for r in rs if r["quantity"].startswith(prefix)]
+            return f"{max(vals):.1e}" if vals else "-"
+
+        tol_fk = max(r["tolerance"] for r in rs if r["quantity"].startswith("fk"))
+        tol_j = [r["tolerance"] for r in rs if r["quantity"].startswith("jacobian")]
+        ok = sum(r["agrees"] for r in rs)
+        lines.append(
+            f"| {a} vs {b} | {mimic} | {len({r['robot'] for r in rs})} | {ok}/{len(rs)} | "
+            f"{worst('fk_position')} | {worst('fk_rotation')} | {worst('jacobian')} | "
+            f"{tol_fk:.0e} / {max(tol_j):.0e} |"
+        )
+    fails: dict[str, list[str]] = {}
+    for f in data.get("load_failures", []):
+        fails.setdefault(f["system"], []).append(f["robot"])
+    if fails:
+        lines.append("")
+        lines.append("Load failures: " + "; ".join(
+            f"{system}: {', '.join(sorted(set(rs)))}" for system, rs in sorted(fails.items())) + ".")
+    outliers = sorted({(r["robot"], r["outlier"]) for r in records if r.get("outlier")})
+    if outliers:
+        lines.append("")
+        lines.append("Outliers named: " + ", ".join(f"{o} on {rb}" for rb, o in outliers) + ".")
+    return lines
+
+
+def _core(data: dict) -> list[str]:
+    env = data["environment"]
+    lines = [
+        "### Group laws ([results/core_residuals.md](results/core_residuals.md))",
+        "",
+        f"Worst residual over {env['cases']} random finite screws per property (seed {env['seed']}, "
+        f"{env['date_utc'][:10]}; `python -m validation.core_residuals`):",
+        "",
+        "| property | Eq. | measure | worst |",
+        "|---|---|---|---|",
+    ]
+    for p in data["properties"]:
+        cells = [p["property"], p["equation"], p["measure"]]
+        cells = [c.replace("|", "\\|") for c in cells]
+        lines.append(f"| {cells[0]} | {cells[1]} | {cells[2]} | {p['worst']:.2g} |")
+    return lines
+
+
+def _float32(data: dict) -> list[str]:
+    rows = data.get("robots") or data.get("records") or []
+    if not rows:
+        return []
+    key = next(k for k in ("fk_position_max", "max_position_error", "position_max") if k in rows[0])
+    worst = max(rows, key=lambda r: r[key])
+    return [
+        "### float32 ([results/float32_error.md](results/float32_error.md))",
+        "",
+        f"The torch backend in float32 against float64, over {len(rows)} robots: worst FK position error "
+        f"{worst[key]:.1e} m ({worst['robot']}).",
+    ]
+
+
+def _benchmark(data: dict) -> list[str]:
+    summary = data.get("summary") or []
+    if not summary:
+        return []
+    lines = [
+        "### Speed ([results/benchmark.md](results/benchmark.md))",
+        "",
+        f"Medians measured side by side in one process on {data.get('machine', {}).get('cpu', 'this machine')}; "
+        "`make bench` regenerates it.",
+        "",
+        "| target | measured | required | verdict |",
+        "|---|---|---|---|",
+    ]
+    for s in summary:
+        lines.append(f"| {s['target']} | {s['measured']} | {s['required']} | {s['verdict']} |")
+    return lines
+
+
+def render(results: Path) -> str:
+    parts: list[list[str]] = []
+    for name, fn in [("agreement.json", _agreement), ("core_residuals.json", _core),
+                     ("benchmark.json", _benchmark), ("float32_error.json", _float32)]:
+        data = _load(results / name)
+        if data is not None:
+            section = fn(data)
+            if section:
+                parts.append(section)
+    body = "\n\n".join("\n".join(p) for p in parts)
+    return f"{START}\n## Latest results\n\n{body}\n{END}"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--results", default="results", type=Path)
+    parser.add_argument("--readme", default="README.md", type=Path)
+    args = parser.parse_args(argv)
+    text = args.readme.read_text()
+    if START not in text or END not in text:
+        parser.error(f"{args.readme}: no {START} ... {END} block")
+    head, rest = text.split(START, 1)
+    _, tail = rest.split(END, 1)
+    new = head + render(args.results) + tail
+    fd, tmp = tempfile.mkstemp(dir=args.readme.parent or ".", prefix=".README.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(new)
+        os.replace(tmp, args.readme)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+    print(f"updated {args.readme}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
