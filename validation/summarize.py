@@ -85,16 +85,21 @@ def _core(data: dict) -> list[str]:
 
 
 def _float32(data: dict) -> list[str]:
-    rows = data.get("robots") or data.get("records") or []
+    rows = data.get("robots") or []
     if not rows:
         return []
-    key = next(k for k in ("fk_position_max", "max_position_error", "position_max") if k in rows[0])
-    worst = max(rows, key=lambda r: r[key])
+    worst = {}
+    for key in ("fk_position_m", "fk_rotation_rad", "jacobian"):
+        worst[key] = max((r[base][key], r["robot"], base) for r in rows
+                         for base in ("fixed_base", "floating_base") if base in r)
+    fmt = lambda w: f"{w[0]:.1e} ({w[1]}, {w[2].replace('_', ' ')})"
     return [
         "### float32 ([results/float32_error.md](results/float32_error.md))",
         "",
-        f"The torch backend in float32 against float64, over {len(rows)} robots: worst FK position error "
-        f"{worst[key]:.1e} m ({worst['robot']}).",
+        f"The torch backend in float32 against float64 over {len(rows)} robots "
+        "(`python -m validation.float32_error`): worst FK position "
+        f"{fmt(worst['fk_position_m'])} m, rotation {fmt(worst['fk_rotation_rad'])} rad, "
+        f"Jacobian entry {fmt(worst['jacobian'])}; target {data.get('target_m', 1e-5):.0e} m.",
     ]
 
 
