@@ -22,13 +22,19 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 # The main job: every example-robot-data robot, >= 1000 configurations each,
-# regenerating results/agreement.*; then the per-robot sweep tests.
+# against Pinocchio and pytorch-kinematics (results/agreement.*), the group
+# laws over 1e5 random screws, the float32 error of the torch backend, the
+# per-robot sweep tests, and the README summary of all of it.
 validate: $(STAMP)
 	$(FS) validate --robots all --configs 1000 --out results
+	$(PY) -m validation.core_residuals --cases 100000 --seed 0 --out results
+	$(PY) -m validation.float32_error --out results
 	$(PY) -m pytest -q -m sweep
+	$(PY) -m validation.summarize
 
 bench: $(STAMP)
 	$(FS) bench --out results
+	$(PY) -m validation.summarize
 
 clean:
 	rm -rf $(VENV) build *.egg-info
