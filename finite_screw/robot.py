@@ -294,11 +294,43 @@ class Robot:
         ``(..., F)``: ``T_world_frame = T(S_f) @ M_frame``."""
         return FiniteScrew(self._chain_h(self.check_q(q)))
 
-    def forward_kinematics(self, q) -> np.ndarray:
+    def forward_kinematics(self, q, frames=None, *, backend: str = "auto") -> np.ndarray:
         """Poses ``T_world_frame`` of every frame, ``(..., F, 4, 4)``, frames in
-        ``frame_names`` order: ``T(S_chain) @ M`` per frame (THEORY.md (d))."""
+        ``frame_names`` order: ``T(S_chain) @ M`` per frame (THEORY.md (d)).
+
+        ``frames``: a sequence of frame names or indices keeps only those,
+        ``(..., len(frames), 4, 4)``. ``backend``: ``"numba"`` (the compiled
+        kernels of ``_kernels.py``, ``pip install 'finite-screw[fast]'``),
+        ``"numpy"`` (the readable reference below) or ``"auto"``
+        (``$FINITE_SCREW_BACKEND`` if set, else numba when it imports); they
+        agree to 1e-13. A result larger than ``$FINITE_SCREW_MAX_BYTES``
+        (default 4 GiB) raises InvalidInputError naming the bytes it needs:
+        ask for fewer ``frames``, or stream the batch with
+        ``finite_screw._kernels.iter_chunks(robot.forward_kinematics, q)``.
+        """
+        # The kernels' FK, cached on the robot by the first call of this
+        # backend and read here directly: the lean path (~1 us) of one configuration.
+        try:
+            fk = self._fast.fk_auto if backend == "auto" else self._fast.fk_numba if backend == "numba" else None
+        except AttributeError:  # not bound yet, or "auto" picked numpy
+            fk = None
+        if fk is not None:
+            return fk(q, frames)
+        fast = self._fast_kernels(backend)
+        if fast is not None:
+            return fast.forward_kinematics(q, frames)
+        from . import _kernels
+
         q = self.check_q(q)
-        return FiniteScrew(self._chain_h(q)).as_matrix() @ self.link_M
+        idx = _kernels.frame_list(self, frames)
+
+        def poses(robot, q_chunk, idx):  # no closure: keeps the lean path above lean
+            T = FiniteScrew(robot._chain_h(q_chunk)).as_matrix() @ robot.link_M
+            return T if idx is None else T[..., idx, :, :]
+
+        # One chunk of configurations at a time: bounds the temporaries.
+        return _kernels.in_chunks(poses, q, (len(idx), 4, 4), "forward_kinematics", self,
+                                  None if frames is None else idx)
 
     def joint_screws(self, q) -> np.ndarray:
         """Each velocity's instantaneous screw at q, ``(..., nv, 6)`` in ``(w; v)``
@@ -307,7 +339,7 @@ class Robot:
         q = self.check_q(q)
         return self._joint_screws(q, self._chain_h(q))
 
-    def jacobian(self, q, frame: str | int, reference: str = "world") -> np.ndarray:
+    def jacobian(self, q, frame: str | int, reference: str = "world", *, backend: str = "auto") -> np.ndarray:
         """The frame Jacobian, ``(..., 6, nv)``, rows ``(v; w)`` as in Pinocchio.
 
         ``reference``: ``'world'`` (spatial twist, Pinocchio WORLD),
@@ -315,14 +347,36 @@ class Robot:
         ``'local_world_aligned'`` (the frame origin's velocity and the angular
         velocity in world axes, LOCAL_WORLD_ALIGNED; what pytorch-kinematics
         returns). Columns of joints not between the frame and the root are 0.
+        ``backend`` and the memory limit: as in ``forward_kinematics``.
         """
+        fast = self._fast_kernels(backend)
+        if fast is not None:
+            return fast.jacobian(q, frame, reference)
+        from . import _kernels
+
         f = self.frame_index(frame)
         _check_reference(reference)
         q = self.check_q(q)
-        h = self._chain_h(q)
-        J_s = self._joint_screws(q, h, upto=f)  # (..., nv, 6), (w; v)
-        T = FiniteScrew(h[..., f, :]).as_matrix() @ self.link_M[f]
-        return _express(J_s, T, reference)
+
+        def jacobian(robot, q_chunk, f, reference):
+            h = robot._chain_h(q_chunk)
+            J_s = robot._joint_screws(q_chunk, h, upto=f)  # (..., nv, 6), (w; v)
+            T = FiniteScrew(h[..., f, :]).as_matrix() @ robot.link_M[f]
+            return _express(J_s, T, reference)
+
+        return _kernels.in_chunks(jacobian, q, (6, self.nv), "jacobian", self, f, reference)
+
+    def _fast_kernels(self, backend: str):
+        """The compiled kernels bound to this robot when ``backend`` picks
+        numba, else None (the numpy path); cached on the robot."""
+        if backend == "auto" or backend == "numba":
+            try:
+                return getattr(self._fast, backend)
+            except AttributeError:  # not bound yet
+                pass
+        from . import _kernels
+
+        return _kernels.bind(self, backend)
 
     def frame_velocity(self, q, qdot, frame: str | int, reference: str = "world") -> np.ndarray:
         """The frame's velocity ``J(q) @ qdot``, ``(..., 6)``, ``(v; w)`` in ``reference``."""

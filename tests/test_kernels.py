@@ -1,0 +1,536 @@
+"""The compiled fast path (finite_screw/_kernels.py, issue #5).
+
+The kernels must agree with the readable numpy path of robot.py to 1e-13
+(FK and every Jacobian reference), on a default subset of robots (a serial
+arm with a mimic finger, a tree with continuous joints and mimic, a legged
+tree on a floating base, the hand-written tree with every joint type, a
+seeded random tree) and, marked ``sweep``, on every example-robot-data robot
+the parser loads. Independent references on top: the 4x4 product of URDF
+origins and Rodrigues' formula (``robot_utils.reference_fk``), central
+differences of FK for the Jacobian, and libm for the polynomial sine/cosine.
+The input checks, the backend choice, the memory limit, the chunked
+streaming and pickling are tested on the fast path too, and the benchmark
+once as a smoke run. No timing is asserted here (``validation/bench.py``
+measures it). Runtime: ~7 s with numba's on-disk cache warm (the first run
+after a change to _kernels.py compiles the kernels once, ~18 s); the sweep
+(``-m sweep``, 136 cases) ~20 s.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from finite_screw import Robot, _kernels, robots
+from finite_screw.errors import FrameNotFoundError, InvalidInputError
+
+from robot_utils import (ALL_ROBOTS, FD_RTOL, fd_jacobians, neutral_q, random_tree_urdf, read_tree,
+                         reference_fk, sample_q, some_frames)
+
+needs_numba = pytest.mark.skipif(not _kernels.AVAILABLE, reason="numba is not installed ('finite-screw[fast]')")
+
+#: Agreement of the kernels with the numpy path (the issue's bound).
+TOL = 1e-13
+REFERENCES = ("world", "local", "local_world_aligned")
+#: More than PARALLEL_MIN_BATCH and not a multiple of LANES: the threaded path with a short last block.
+BIG = 2 * _kernels.PARALLEL_MIN_BATCH + 3
+
+
+# --------------------------------------------------------------------------
+# Robots
+# --------------------------------------------------------------------------
+
+_CACHE: dict = {}
+
+
+def load(case: str) -> tuple[Robot, object, bool, bool]:
+    """``(robot, RefTree, mimic, floating_base)`` of a case name
+    ``"<robot>[:independent][:floating]"`` (cached)."""
+    if case not in _CACHE:
+        name, *flags = case.split(":")
+        mimic, floating = "independent" not in flags, "floating" in flags
+        if name == "random_tree":
+            text = random_tree_urdf(seed=5, n_joints=14, mimic="any")
+        elif name in robots.test_urdf_names():
+            text = robots.test_urdf_path(name).read_text()
+        else:
+            text = robots.urdf_path(name).read_text()
+        robot = Robot.from_urdf(text, mimic=mimic, floating_base=floating)
+        _CACHE[case] = (robot, read_tree(text), mimic, floating)
+    return _CACHE[case]
+
+
+#: The default run: ~5 robots covering a serial arm with a mimic finger (panda),
+#: a tree with continuous joints and mimic (pr2), a legged tree on a free-flyer
+#: (a1), every joint type with mimic (tree_all_types), a random tree (mimic of
+#: mimics, planar and floating joints anywhere).
+DEFAULT_CASES = ("panda", "pr2", "a1:floating", "tree_all_types", "random_tree")
+SWEEP_CASES = tuple(f"{n}{flag}" for n in ALL_ROBOTS for flag in ("", ":independent:floating"))
+
+
+def configurations(robot, tree, n: int, regime: str, seed: int = 0) -> np.ndarray:
+    return sample_q(robot, n, np.random.default_rng(seed), regime, tree)
+
+
+def numpy_fk(robot, Q):
+    return robot.forward_kinematics(Q, backend="numpy")
+
+
+# --------------------------------------------------------------------------
+# Agreement with the numpy path, and with independent references
+# --------------------------------------------------------------------------
+
+
+def check_agreement(case: str, n: int, regimes=("uniform", "special", "near_identity"), n_frames: int = 4):
+    robot, tree, _, _ = load(case)
+    for regime in regimes:
+        Q = configurations(robot, tree, n, regime)
+        T_fast = robot.forward_kinematics(Q, backend="numba")
+        T_ref = numpy_fk(robot, Q)
+        assert T_fast.shape == T_ref.shape == (n, len(robot.frame_names), 4, 4)
+        err = np.abs(T_fast - T_ref).max(initial=0.0)
+        assert err <= TOL, f"{case} {regime}: FK differs from the numpy path by {err:.3g}"
+        for frame in some_frames(robot, n_frames):
+            for reference in REFERENCES:
+                J_fast = robot.jacobian(Q, frame, reference, backend="numba")
+                J_ref = robot.jacobian(Q, frame, reference, backend="numpy")
+                err = np.abs(J_fast - J_ref).max(initial=0.0)
+                assert err <= TOL, f"{case} {regime} {frame} {reference}: Jacobian differs by {err:.3g}"
+
+
+@needs_numba
+@pytest.mark.parametrize("case", DEFAULT_CASES)
+def test_kernels_agree_with_numpy_path(case):
+    check_agreement(case, BIG)
+
+
+@needs_numba
+@pytest.mark.sweep
+@pytest.mark.parametrize("case", SWEEP_CASES)
+def test_sweep_kernels_agree_with_numpy_path(case):
+    try:
+        load(case)
+    except Exception as exc:  # the sweep covers what the parser loads; its own tests cover refusals
+        pytest.skip(f"{case}: the parser refuses it ({type(exc).__name__})")
+    check_agreement(case, 24, n_frames=3)
+
+
+@needs_numba
+@pytest.mark.parametrize("case", DEFAULT_CASES)
+def test_fast_fk_matches_matrix_product_reference(case):
+    """Against 4x4 products of URDF origins and Rodrigues' motions (no screw code)."""
+    robot, tree, mimic, floating = load(case)
+    Q = configurations(robot, tree, 6, "special", seed=3)
+    T = robot.forward_kinematics(Q, backend="numba")
+    for n, q in enumerate(Q):
+        ref = reference_fk(robot, tree, q, mimic, floating)
+        T_one = robot.forward_kinematics(q, backend="numba")  # the lean path of one configuration
+        for f, name in enumerate(robot.frame_names):
+            assert np.abs(T[n, f] - ref[name]).max() <= 1e-12, (case, name)
+            assert np.abs(T_one[f] - ref[name]).max() <= 1e-12, (case, name)
+
+
+@needs_numba
+@pytest.mark.parametrize("case", ("panda", "a1:floating", "tree_all_types"))
+def test_fast_jacobian_matches_finite_differences(case):
+    """Every frame, every reference, against central differences of FK."""
+    robot, tree, _, _ = load(case)
+    for q in configurations(robot, tree, 2, "uniform", seed=7):
+        fd = fd_jacobians(robot, q)
+        for f, frame in enumerate(robot.frame_names):
+            for reference in REFERENCES:
+                J = robot.jacobian(q, frame, reference, backend="numba")
+                scale = max(1.0, np.abs(fd[reference][f]).max())
+                assert np.abs(J - fd[reference][f]).max() <= FD_RTOL * scale, (case, frame, reference)
+
+
+@needs_numba
+@pytest.mark.parametrize("shape", [(), (1,), (3, 1, 2), (0,), (4, 0)])
+def test_batch_shapes(shape):
+    robot, tree, _, _ = load("tree_all_types")
+    n = math.prod(shape)
+    Q = configurations(robot, tree, max(n, 1), "special")[:n].reshape(shape + (robot.nq,))
+    T = robot.forward_kinematics(Q, backend="numba")
+    assert T.shape == shape + (len(robot.frame_names), 4, 4)
+    assert np.abs(T - numpy_fk(robot, Q)).max(initial=0.0) <= TOL
+    for reference in REFERENCES:
+        J = robot.jacobian(Q, "tool", reference, backend="numba")
+        assert J.shape == shape + (6, robot.nv)
+        assert np.abs(J - robot.jacobian(Q, "tool", reference, backend="numpy")).max(initial=0.0) <= TOL
+
+
+@needs_numba
+@pytest.mark.parametrize("B", [1, 2, 15, 16, 17, _kernels.PARALLEL_MIN_BATCH - 1, _kernels.PARALLEL_MIN_BATCH,
+                               _kernels.LANES * 3 + 1, 300])
+def test_every_batch_size_and_block_boundary(B):
+    """Serial and threaded branches, full and short blocks, and the lean path
+    of single configurations, all against the numpy path."""
+    robot, tree, _, _ = load("panda")
+    Q = configurations(robot, tree, B, "uniform", seed=B)
+    T_ref = numpy_fk(robot, Q)
+    assert np.abs(robot.forward_kinematics(Q, backend="numba") - T_ref).max() <= TOL
+    for n in (0, B - 1):
+        assert np.abs(robot.forward_kinematics(Q[n], backend="numba") - T_ref[n]).max() <= TOL
+    J = robot.jacobian(Q, "panda_hand", "local", backend="numba")
+    assert np.abs(J - robot.jacobian(Q, "panda_hand", "local", backend="numpy")).max() <= TOL
+
+
+@needs_numba
+def test_thread_count_does_not_change_results():
+    import numba
+
+    robot, tree, _, _ = load("pr2")
+    Q = configurations(robot, tree, 300, "uniform")
+    T_ref, before = numpy_fk(robot, Q), numba.get_num_threads()
+    try:
+        for threads in sorted({1, before}):
+            numba.set_num_threads(threads)
+            assert np.abs(robot.forward_kinematics(Q, backend="numba") - T_ref).max() <= TOL
+    finally:
+        numba.set_num_threads(before)
+
+
+@needs_numba
+@pytest.mark.parametrize("value", [1e5, -3e5, 2.5e6, 1e9, 3 * math.pi, -7 * math.pi / 2])
+def test_large_joint_angles(value):
+    """Half-angles past SINCOS_LIMIT take libm's sine; all agree with Rodrigues."""
+    robot, tree, mimic, floating = load("ur5")
+    q = np.full(robot.nq, value)
+    T = robot.forward_kinematics(np.stack([q] * 3), backend="numba")
+    ref = reference_fk(robot, tree, q, mimic, floating)
+    for f, name in enumerate(robot.frame_names):
+        # Rodrigues' sin(x) itself carries |x| eps of argument rounding.
+        tol = 1e-12 * max(1.0, abs(value) * 1e-3)
+        assert np.abs(T[:, f] - ref[name]).max() <= tol
+    assert np.abs(T - numpy_fk(robot, np.stack([q] * 3))).max() <= 1e-12 * max(1.0, abs(value) * 1e-3)
+
+
+def test_sincos_against_libm():
+    x = np.concatenate([
+        np.linspace(-10, 10, 20001),
+        np.arange(-64, 65) * (math.pi / 4),  # the reduction's boundaries
+        np.nextafter(np.arange(-16, 17) * (math.pi / 4), np.inf),
+        [0.0, -0.0, 1e-300, -1e-300, 5e-324, 1e-8, -1e-8],
+        np.random.default_rng(0).uniform(-_kernels.SINCOS_LIMIT, _kernels.SINCOS_LIMIT, 20000),
+    ])
+    sin = np.array([_kernels._sincos(float(v))[0] for v in x])
+    cos = np.array([_kernels._sincos(float(v))[1] for v in x])
+    ref_sin = np.array([math.sin(v) for v in x])
+    ref_cos = np.array([math.cos(v) for v in x])
+    # Within about an ulp of libm, absolutely and (sin near 0) relatively.
+    assert np.abs(sin - ref_sin).max() <= 2.3e-16
+    assert np.abs(cos - ref_cos).max() <= 2.3e-16
+    small = np.abs(x) < 1e-3
+    assert np.all(np.abs(sin[small] - ref_sin[small]) <= 2.3e-16 * np.abs(ref_sin[small]))
+
+
+# --------------------------------------------------------------------------
+# frames=
+# --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_frames_subset(backend):
+    if backend == "numba" and not _kernels.AVAILABLE:
+        pytest.skip("numba is not installed")
+    robot, tree, _, _ = load("tree_all_types")
+    Q = configurations(robot, tree, 5, "uniform")
+    T_all = numpy_fk(robot, Q)
+    names = robot.frame_names
+    for frames in ([names[3]], [names[-1], names[0]], [2, -1, 2], (names[4], 4), [], np.array([1, 5])):
+        idx = [robot.frame_index(f) for f in frames]
+        T = robot.forward_kinematics(Q, frames=frames, backend=backend)
+        assert T.shape == (5, len(idx), 4, 4)
+        assert np.abs(T - T_all[:, idx]).max(initial=0.0) <= TOL
+        T1 = robot.forward_kinematics(Q[0], frames=frames, backend=backend)
+        assert np.abs(T1 - T_all[0, idx]).max(initial=0.0) <= TOL
+    with pytest.raises(FrameNotFoundError):
+        robot.forward_kinematics(Q, frames=["nope"], backend=backend)
+    with pytest.raises(FrameNotFoundError):
+        robot.forward_kinematics(Q, frames=[[1]], backend=backend)
+    with pytest.raises(InvalidInputError, match="frames"):
+        robot.forward_kinematics(Q, frames="tool", backend=backend)
+
+
+# --------------------------------------------------------------------------
+# Input checks on the fast path: the numpy path's errors
+# --------------------------------------------------------------------------
+
+
+def _error(call):
+    with pytest.raises(InvalidInputError) as info:
+        call()
+    return str(info.value)
+
+
+@needs_numba
+@pytest.mark.parametrize("bad", ["nan", "inf", "shape", "scalar", "text", "quaternion"])
+@pytest.mark.parametrize("batched", [False, True])
+def test_bad_q_raises_like_numpy_path(bad, batched):
+    robot, tree, _, _ = load("a1:floating")
+    Q = configurations(robot, tree, 100 if batched else 1, "uniform")
+    q = Q if batched else Q[0]
+    if bad == "nan":
+        q = q.copy()
+        q[..., 9] = np.nan
+    elif bad == "inf":
+        q = q.copy()
+        q[..., -1] = -np.inf
+    elif bad == "shape":
+        q = q[..., :-1]
+    elif bad == "scalar":
+        q = 0.5
+    elif bad == "text":
+        q = ["a"] * robot.nq
+    elif bad == "quaternion":
+        q = q.copy()
+        q[..., 3:7] = 0.0
+    for call in (lambda b: robot.forward_kinematics(q, backend=b),
+                 lambda b: robot.jacobian(q, robot.frame_names[-1], "local", backend=b)):
+        fast, ref = _error(lambda: call("numba")), _error(lambda: call("numpy"))
+        assert fast.startswith("q:") and fast == ref
+
+
+@needs_numba
+def test_bad_frame_or_reference_on_fast_path():
+    robot, tree, _, _ = load("panda")
+    q = neutral_q(robot)
+    for frame in ("nope", 99, [1]):
+        with pytest.raises(FrameNotFoundError):
+            robot.jacobian(q, frame, backend="numba")
+    with pytest.raises(InvalidInputError, match="reference"):
+        robot.jacobian(q, "panda_hand", "body", backend="numba")
+
+
+@needs_numba
+@pytest.mark.parametrize("layout", ["fortran", "strided", "float32", "int", "list", "strided_one"])
+def test_any_array_layout_and_dtype(layout):
+    robot, tree, _, _ = load("pr2")
+    Q = configurations(robot, tree, 70, "uniform")
+    if layout == "fortran":
+        q = np.asfortranarray(Q)
+    elif layout == "strided":
+        wide = np.zeros((70, 2 * robot.nq))
+        wide[:, ::2] = Q
+        q = wide[:, ::2]
+    elif layout == "float32":
+        q = Q.astype(np.float32)
+    elif layout == "int":
+        q = np.round(Q).astype(int)
+    elif layout == "list":
+        q = Q[:3].tolist()
+    else:  # one configuration, a strided view (the lean path must honour strides)
+        wide = np.zeros(2 * robot.nq)
+        wide[::2] = Q[0]
+        q = wide[::2]
+    expected = numpy_fk(robot, np.asarray(q, dtype=np.float64))
+    assert np.abs(robot.forward_kinematics(q, backend="numba") - expected).max() <= TOL
+    J = robot.jacobian(q, "r_gripper_palm_link", "world", backend="numba")
+    assert np.abs(J - robot.jacobian(q, "r_gripper_palm_link", "world", backend="numpy")).max() <= TOL
+
+
+@needs_numba
+def test_robot_without_moving_joints():
+    text = ('<robot name="rigid"><link name="a"/><link name="b"/><joint name="j" type="fixed">'
+            '<parent link="a"/><child link="b"/><origin xyz="0.1 0.2 0.3" rpy="0.4 0.5 0.6"/></joint></robot>')
+    robot = Robot.from_urdf(text)
+    tree = read_tree(text)
+    assert robot.nq == 0
+    for q in (np.zeros(0), np.zeros((3, 0))):
+        T = robot.forward_kinematics(q, backend="numba")
+        ref = reference_fk(robot, tree, np.zeros(0), True)
+        assert np.abs(T - np.stack([ref["a"], ref["b"]])).max() <= 1e-15
+        assert robot.jacobian(q, "b", backend="numba").shape == q.shape[:-1] + (6, 0)
+
+
+# --------------------------------------------------------------------------
+# Choosing the backend
+# --------------------------------------------------------------------------
+
+
+def _fresh_panda() -> Robot:
+    return Robot.from_urdf(robots.urdf_path("panda"))
+
+
+def test_bad_backend_argument():
+    robot = _fresh_panda()
+    for backend in ("torch", "", None, "NUMBA"):
+        with pytest.raises(InvalidInputError, match="backend"):
+            robot.forward_kinematics(neutral_q(robot), backend=backend)
+        with pytest.raises(InvalidInputError, match="backend"):
+            robot.jacobian(neutral_q(robot), "panda_hand", backend=backend)
+
+
+@pytest.mark.parametrize("env", ["numpy", "numba", "auto", ""])
+def test_environment_variable_picks_the_auto_backend(monkeypatch, env):
+    if env == "numba" and not _kernels.AVAILABLE:
+        pytest.skip("numba is not installed")
+    monkeypatch.setenv(_kernels.BACKEND_ENV, env)
+    robot = _fresh_panda()
+    q = neutral_q(robot)
+    T = robot.forward_kinematics(q)  # backend="auto"
+    picked_numba = robot._fast.auto is not None  # what "auto" bound
+    assert picked_numba == (env == "numba" or (env in ("auto", "") and _kernels.AVAILABLE))
+    assert np.abs(T - numpy_fk(robot, q)).max() <= TOL
+
+
+def test_bad_environment_variable(monkeypatch):
+    monkeypatch.setenv(_kernels.BACKEND_ENV, "fortran")
+    robot = _fresh_panda()
+    with pytest.raises(InvalidInputError, match=_kernels.BACKEND_ENV):
+        robot.forward_kinematics(neutral_q(robot))
+
+
+def test_numba_backend_without_numba(monkeypatch):
+    monkeypatch.setattr(_kernels, "AVAILABLE", False)
+    monkeypatch.delenv(_kernels.BACKEND_ENV, raising=False)
+    robot = _fresh_panda()
+    q = neutral_q(robot)
+    with pytest.raises(ImportError, match=r"finite-screw\[fast\]"):
+        robot.forward_kinematics(q, backend="numba")
+    with pytest.raises(ImportError, match=r"finite-screw\[fast\]"):
+        robot.jacobian(q, "panda_hand", backend="numba")
+    # "auto" falls back to the numpy path.
+    T = robot.forward_kinematics(q)
+    assert robot._fast.auto is None
+    assert np.abs(T - numpy_fk(robot, q)).max() == 0.0
+
+
+@needs_numba
+def test_robot_stays_picklable_and_copyable():
+    """The bound kernels are a cache: a pickled or deep-copied robot binds its own."""
+    import copy
+    import pickle
+
+    robot, tree, _, _ = load("tree_all_types")
+    Q = configurations(robot, tree, 70, "uniform")
+    robot.forward_kinematics(Q[0]), robot.forward_kinematics(Q), robot.jacobian(Q, "tool", backend="numba")
+    for twin in (pickle.loads(pickle.dumps(robot)), copy.deepcopy(robot)):
+        assert twin._fast is not robot._fast
+        assert np.abs(twin.forward_kinematics(Q) - numpy_fk(robot, Q)).max() <= TOL
+        assert np.abs(twin.forward_kinematics(Q[3]) - numpy_fk(robot, Q[3])).max() <= TOL
+        J = twin.jacobian(Q, "tool", "local", backend="numba")
+        assert np.abs(J - robot.jacobian(Q, "tool", "local", backend="numpy")).max() <= TOL
+
+
+def test_core_imports_and_runs_without_numba():
+    code = textwrap.dedent(f"""
+        import sys
+        sys.modules["numba"] = None  # makes `import numba` raise ImportError
+        import numpy as np
+        import finite_screw
+        from finite_screw import Robot, robots, _kernels
+        assert not _kernels.AVAILABLE
+        robot = Robot.from_urdf(robots.test_urdf_path("planar_2r"))
+        T = robot.forward_kinematics(np.zeros(robot.nq))
+        assert T.shape == (len(robot.frame_names), 4, 4)
+        robot.jacobian(np.zeros((2, robot.nq)), robot.frame_names[-1])
+        try:
+            robot.forward_kinematics(np.zeros(robot.nq), backend="numba")
+        except ImportError as exc:
+            assert "finite-screw[fast]" in str(exc), exc
+        else:
+            raise AssertionError("backend='numba' without numba did not raise")
+        assert "numba" not in {{k for k, v in sys.modules.items() if v is not None}}
+    """)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+
+
+# --------------------------------------------------------------------------
+# Memory: the limit, and streaming in chunks
+# --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_memory_limit_names_the_bytes(monkeypatch, backend):
+    if backend == "numba" and not _kernels.AVAILABLE:
+        pytest.skip("numba is not installed")
+    robot = _fresh_panda()
+    F = len(robot.frame_names)
+    monkeypatch.setenv(_kernels.MAX_BYTES_ENV, str(4 * 2**20))
+    fits = (4 * 2**20) // (F * 128)
+    q = np.broadcast_to(neutral_q(robot), (fits, robot.nq))  # a view: no memory
+    assert robot.forward_kinematics(q, backend=backend).shape == (fits, F, 4, 4)
+    too_many = np.broadcast_to(neutral_q(robot), (10 * fits, robot.nq))
+    need = 10 * fits * F * 128
+    message = _error(lambda: robot.forward_kinematics(too_many, backend=backend))
+    assert str(need) in message and "frames=" in message and "iter_chunks" in message
+    # Fewer frames fit.
+    assert robot.forward_kinematics(too_many, frames=["panda_hand"], backend=backend).shape == (10 * fits, 1, 4, 4)
+    big = np.broadcast_to(neutral_q(robot), (2 * (4 * 2**20) // (6 * robot.nv * 8), robot.nq))
+    message = _error(lambda: robot.jacobian(big, "panda_hand", backend=backend))
+    assert str(big.shape[0] * 6 * robot.nv * 8) in message and "iter_chunks" in message
+
+
+def test_default_memory_limit_refuses_a_million_configurations_of_a_big_tree(monkeypatch):
+    monkeypatch.delenv(_kernels.MAX_BYTES_ENV, raising=False)
+    robot, _, _, _ = load("random_tree")
+    q = np.broadcast_to(neutral_q(robot), (3_000_000, robot.nq))
+    need = 3_000_000 * len(robot.frame_names) * 128
+    assert need > _kernels.DEFAULT_MAX_BYTES
+    assert str(need) in _error(lambda: robot.forward_kinematics(q))
+
+
+def test_bad_memory_limit_variable(monkeypatch):
+    monkeypatch.setenv(_kernels.MAX_BYTES_ENV, "lots")
+    robot = _fresh_panda()
+    q = np.broadcast_to(neutral_q(robot), (10_000, robot.nq))
+    with pytest.raises(InvalidInputError, match=_kernels.MAX_BYTES_ENV):
+        robot.forward_kinematics(q)
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 64, 1000])
+def test_iter_chunks_streams_the_same_result(chunk):
+    robot, tree, _, _ = load("tree_all_types")
+    Q = configurations(robot, tree, 130, "special").reshape(13, 10, robot.nq)
+    T_ref = numpy_fk(robot, Q).reshape(130, len(robot.frame_names), 4, 4)
+    starts, parts = zip(*_kernels.iter_chunks(robot.forward_kinematics, Q, chunk=chunk))
+    assert list(starts) == list(range(0, 130, chunk))
+    assert np.abs(np.concatenate(parts) - T_ref).max() <= TOL
+    J_ref = robot.jacobian(Q, "sled", "local", backend="numpy").reshape(130, 6, robot.nv)
+    parts = [J for _, J in _kernels.iter_chunks(robot.jacobian, Q, chunk=chunk, frame="sled", reference="local")]
+    assert np.abs(np.concatenate(parts) - J_ref).max() <= TOL
+    frames = [T for _, T in _kernels.iter_chunks(robot.forward_kinematics, Q, chunk=chunk, frames=["tool"])]
+    assert np.abs(np.concatenate(frames) - T_ref[:, [robot.frame_index("tool")]]).max() <= TOL
+
+
+@pytest.mark.parametrize("chunk", [0, -3, 2.5, True, "10"])
+def test_iter_chunks_refuses_a_bad_chunk(chunk):
+    robot = _fresh_panda()
+    with pytest.raises(InvalidInputError, match="chunk"):
+        next(_kernels.iter_chunks(robot.forward_kinematics, np.zeros((3, robot.nq)), chunk=chunk))
+
+
+# --------------------------------------------------------------------------
+# The benchmark writes its reports (no timing is asserted)
+# --------------------------------------------------------------------------
+
+
+def test_bench_writes_its_reports(tmp_path, monkeypatch):
+    pytest.importorskip("matplotlib")
+    from validation import bench
+
+    monkeypatch.setattr(bench, "POINT_S", 0.002)  # a smoke run: a few ms per point
+    monkeypatch.setattr(bench, "_memory_check", lambda: {"case": "skipped", "limit_bytes": 0, "result": "skipped"})
+    args = type("Args", (), {"robots": "ur5", "batch": "1,3", "quantities": "fk,jacobian", "out": str(tmp_path)})()
+    assert bench.main(args) == 0
+    report = json.loads((tmp_path / "benchmark.json").read_text())
+    systems = {r["system"] for r in report["results"]}
+    assert bench.OURS in systems or not _kernels.AVAILABLE
+    assert {"finite-screw (numpy)"} <= systems
+    assert {(r["quantity"], r["batch"]) for r in report["results"]} == {(q, b) for q in ("fk", "jacobian") for b in (1, 3)}
+    assert all(r["per_config_s"] > 0 and r["repeats"] >= 3 for r in report["results"])
+    env = report["environment"]
+    assert env["cpu"] and env["seed"] == bench.SEED and env["versions"]["numpy"] == np.__version__
+    assert "numba_threads" in env["threads"] or not _kernels.AVAILABLE
+    md = (tmp_path / "benchmark.md").read_text()
+    assert "## Targets (issue #5)" in md and "## ur5: FK, all link frames" in md
+    assert (tmp_path / "benchmark.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(tmp_path.glob(".*tmp*"))  # the atomic writes left no temporary file
