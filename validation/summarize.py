@@ -104,20 +104,40 @@ def _float32(data: dict) -> list[str]:
 
 
 def _benchmark(data: dict) -> list[str]:
-    summary = data.get("summary") or []
-    if not summary:
-        return []
+    env = data["environment"]
     lines = [
         "### Speed ([results/benchmark.md](results/benchmark.md))",
         "",
-        f"Medians measured side by side in one process on {data.get('machine', {}).get('cpu', 'this machine')}; "
-        "`make bench` regenerates it.",
+        f"Medians of repeats, measured side by side in one process ({env['cpu']}, "
+        f"{env['usable_cores']} cores, {env['dtype']}, {env['date_utc'][:10]}); `make bench` regenerates it. "
+        "Timings on this shared machine move by tens of percent between runs.",
         "",
-        "| target | measured | required | verdict |",
-        "|---|---|---|---|",
+        "| target (issue #5) | ours (us/config) | peer (us/config) | speed-up | needed | status |",
+        "|---|---:|---:|---:|---:|---|",
     ]
-    for s in summary:
-        lines.append(f"| {s['target']} | {s['measured']} | {s['required']} | {s['verdict']} |")
+    for t in data.get("targets", []):
+        if t.get("speedup") is None:
+            lines.append(f"| {t['target']} | - | - | - | {t['need']:g}x | {t['status']} |")
+            continue
+        lines.append(f"| {t['target']} | {t['ours_us']:.3g} | {t['peer_us']:.3g} | "
+                     f"{t['speedup']:.2f}x | {t['need']:g}x | {t['status']} |")
+    # Speed-ups over pytorch-kinematics at batch 1000 (issue #6's point).
+    per = {(r["robot"], r["quantity"], r["system"], r["batch"]): r["per_config_s"] for r in data["results"]}
+    rows = []
+    for robot in data.get("robots", []):
+        for quantity in data.get("quantities", []):
+            pk = per.get((robot, quantity, "pytorch-kinematics", 1000))
+            if not pk:
+                continue
+            cells = []
+            for system in ("finite-screw (numba)", "finite-screw (torch)"):
+                ours = per.get((robot, quantity, system, 1000))
+                cells.append(f"{pk / ours:.1f}x" if ours else "-")
+            rows.append(f"| {robot} | {quantity} | {pk * 1e6:.3g} | {cells[0]} | {cells[1]} |")
+    if rows:
+        lines += ["", "Speed-up over pytorch-kinematics (CPU, float64) at batch 1000:", "",
+                  "| robot | quantity | pytorch-kinematics (us/config) | finite-screw (numba) | finite-screw (torch) |",
+                  "|---|---|---:|---:|---:|", *rows]
     return lines
 
 
