@@ -62,18 +62,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import platform
 import resource
 import statistics
 import sys
-import tempfile
 import time
 from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
+
+from ._io import write_atomic, write_text_atomic
 
 __all__ = ["DEFAULT_ROBOTS", "DEFAULT_BATCHES", "QUANTITIES", "TARGETS", "run", "main"]
 
@@ -542,23 +542,6 @@ def _environment(seed: int, load_before, runtime_s: float) -> dict:
 # Reports
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _us(x: float) -> str:
     return f"{x * 1e6:.3g}"
 
@@ -662,26 +645,18 @@ def plot(report: dict, path: Path) -> None:
             legend.setdefault(label, handle)
     fig.legend(list(legend.values()), list(legend), loc="upper center", ncol=min(4, len(legend)), fontsize=8)
     fig.tight_layout(rect=(0, 0, 1, 1 - 0.5 / (3.6 * len(robots))))
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp.png")
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=110)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110), binary=True)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def write(report: dict, out) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     files = {"md": out / "benchmark.md", "json": out / "benchmark.json", "png": out / "benchmark.png"}
-    _write_atomic(files["json"], (json.dumps(report, indent=1) + "\n").encode())
-    _write_atomic(files["md"], markdown(report).encode())
+    write_text_atomic(files["json"], json.dumps(report, indent=1) + "\n")
+    write_text_atomic(files["md"], markdown(report))
     plot(report, files["png"])
     return files
 

@@ -21,12 +21,12 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import json
-import os
 import platform
 import sys
-import tempfile
 import time
 from pathlib import Path
+
+from validation._io import write_text_atomic
 
 import numpy as np
 
@@ -386,21 +386,6 @@ NOTES = [
 ]
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it 0600; give it a normal file's mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=100000)
@@ -415,8 +400,8 @@ def main(argv=None) -> int:
     sweep = precision_sweep(args.seed)
     env = _environment(args.cases, args.seed, time.perf_counter() - t0)
     payload = {"environment": env, "properties": rows, "half_turn_precision": sweep}
-    _write_atomic(args.out / "core_residuals.json", json.dumps(payload, indent=2) + "\n")
-    _write_atomic(args.out / "core_residuals.md", _markdown(env, rows, sweep))
+    write_text_atomic(args.out / "core_residuals.json", json.dumps(payload, indent=2) + "\n")
+    write_text_atomic(args.out / "core_residuals.md", _markdown(env, rows, sweep))
     print(_markdown(env, rows, sweep))
     return 0
 

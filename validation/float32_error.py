@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import sys
-import tempfile
 import time
 import warnings
 from datetime import datetime, timezone
 from pathlib import Path
+
+from ._io import write_text_atomic
 
 import numpy as np
 
@@ -116,8 +116,8 @@ def run(robots="all", configs: int = 1000, seed: int = 0, out=None, command=None
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        _write_atomic(out / "float32_error.json", json.dumps(report, indent=1) + "\n")
-        _write_atomic(out / "float32_error.md", _markdown(report))
+        write_text_atomic(out / "float32_error.json", json.dumps(report, indent=1) + "\n")
+        write_text_atomic(out / "float32_error.md", _markdown(report))
     return report
 
 
@@ -171,21 +171,6 @@ def _markdown(report: dict) -> str:
                   ", ".join(f"{f['robot']}" for f in report["not_loaded"])]
     lines += ["", "## Environment", "", "```", json.dumps(env, indent=1), "```", ""]
     return "\n".join(lines)
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make the report private
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def main(argv=None) -> int:

@@ -20,12 +20,11 @@ import csv
 import io
 import json
 import math
-import os
-import tempfile
 from dataclasses import asdict, fields
 from pathlib import Path
 
 from . import compare
+from ._io import write_atomic
 from .harness import Record, Result
 
 __all__ = ["write_atomic", "write_report", "markdown", "FILES"]
@@ -37,34 +36,6 @@ _SHORT = {"fk_position": "FK position (m)", "fk_rotation": "FK rotation (rad)",
           "jacobian_world": "J world", "jacobian_local": "J local",
           "jacobian_local_world_aligned": "J local_world_aligned"}
 _ZERO_FLOOR = 1e-17  # where an exact 0 is drawn on the log axis
-
-
-def write_atomic(path, write, binary: bool = False) -> Path:
-    """Call ``write(file)`` on a temporary file, then move it onto ``path``.
-
-    On any exception the temporary file is removed and the exception
-    propagates; ``path`` is untouched.
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else
-                                                        {"encoding": "utf-8", "newline": ""})) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        # mkstemp creates 0600; give the file the permissions open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
 
 
 def _num(x) -> str:

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
 from pathlib import Path
+
+from ._io import write_text_atomic
 
 START, END = "<!-- summary:start -->", "<!-- summary:end -->"
 
@@ -165,14 +165,7 @@ def main(argv=None) -> int:
     head, rest = text.split(START, 1)
     _, tail = rest.split(END, 1)
     new = head + render(args.results) + tail
-    fd, tmp = tempfile.mkstemp(dir=args.readme.parent or ".", prefix=".README.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(new)
-        os.replace(tmp, args.readme)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    write_text_atomic(args.readme, new)
     print(f"updated {args.readme}")
     return 0
 
