@@ -26,6 +26,15 @@ from .screw import HALF_TURN_TOL, FiniteScrew, triangle
 
 __version__ = "0.1.0"
 
+
+def iter_chunks(method, q, chunk: int = 10_000, **kwargs):
+    """Stream a large batch through ``robot.forward_kinematics`` or
+    ``robot.jacobian``: yields ``(start, result)`` for ``q[start:start+chunk]``
+    (``q`` flattened to ``(B, nq)``), so one chunk's result is alive at a time."""
+    from ._kernels import iter_chunks as _iter_chunks  # numba, when present, loads only here
+
+    return _iter_chunks(method, q, chunk, **kwargs)
+
 __all__ = [
     "FiniteScrew",
     "HALF_TURN_TOL",
@@ -34,6 +43,7 @@ __all__ = [
     "Robot",
     "cross",
     "hat",
+    "iter_chunks",
     "rate_from_twist",
     "triangle",
     "twist_from_rate",
