@@ -40,6 +40,20 @@ contiguous: ``reshape``, not ``view``, or call ``.contiguous()``.
 
 Autograd runs through all of it (no custom backward): the gradient of a
 frame's position is the Jacobian's linear rows, half-turns included (tested).
+
+CPU fast path (``TorchRobot(..., fast=True)``, the default): on the CPU, when
+numba imports and the robot has only 1-DoF joints (no floating / planar
+joint, whose quaternion / angle coordinates would need the chart map from
+velocities to ``q``), ``forward_kinematics`` (and the poses the
+pytorch-kinematics drop-in asks for) runs the compiled FK of ``_kernels.py``
+in float64 (cast to the dtype) inside a ``torch.autograd.Function`` whose
+backward is exact: ``dL/dq_k = sum_{f below k} <G_f T_f^T, hat(xi_k)>``
+(``_torch_grad.py``, one compiled pass over the batch). That backward is
+``once_differentiable``: for higher-order gradients (a Hessian, a gradient
+penalty) use ``fast=False``, the plain torch path above. ``jacobian`` on the
+fast path is the compiled Jacobian when ``q`` needs no gradient; with
+``q.requires_grad`` (a derivative of the Jacobian) it takes the plain torch
+path. ``finite_screws`` and ``joint_screws`` always take the plain path.
 """
 
 from __future__ import annotations
@@ -297,9 +311,14 @@ class TorchRobot:
     ``numpy.asarray`` takes) of shape ``(..., nq)`` in ``robot.joint_names``
     order, cast to this robot's dtype and device (differentiably). Every
     method takes the batch axes first and returns them first.
+
+    ``fast=True`` (default) takes the CPU fast path where it applies (module
+    docstring): compiled FK with an exact first-order backward, compiled
+    Jacobians. ``fast=False``: the plain torch path everywhere, for
+    higher-order gradients of the poses.
     """
 
-    def __init__(self, robot: Robot, dtype=None, device=None):
+    def __init__(self, robot: Robot, dtype=None, device=None, fast: bool = True):
         if not isinstance(robot, Robot):
             raise InvalidInputError(f"robot: expected a finite_screw.Robot, got {type(robot).__name__}")
         dtype = torch.float64 if dtype is None else dtype
@@ -308,6 +327,9 @@ class TorchRobot:
         self.robot = robot
         self.dtype = dtype
         self.device = default_device() if device is None else torch.device(device)
+        self.fast = bool(fast)
+        # The CPU fast path's backward plan; None: not taken (see the module docstring).
+        self._fast_grad = _fast_grad_plan(robot) if self.fast and self.device.type == "cpu" else None
         kw = dict(dtype=dtype, device=self.device)
 
         F = len(robot.frame_names)
@@ -397,10 +419,11 @@ class TorchRobot:
 
     def to(self, dtype=None, device=None) -> "TorchRobot":
         """A copy with another dtype and/or device (constants rebuilt from float64)."""
-        return TorchRobot(self.robot, dtype=dtype or self.dtype, device=device or self.device)
+        return TorchRobot(self.robot, dtype=dtype or self.dtype, device=device or self.device, fast=self.fast)
 
     def __repr__(self) -> str:
-        return f"TorchRobot({self.robot.name!r}, nq={self.nq}, dtype={self.dtype}, device={self.device})"
+        return (f"TorchRobot({self.robot.name!r}, nq={self.nq}, dtype={self.dtype}, device={self.device}, "
+                f"fast={self.fast})")
 
     # ------------------------------------------------------------------ evaluation
 
@@ -434,6 +457,9 @@ class TorchRobot:
         ``frame_names`` order: ``T(S_chain) @ M`` (THEORY.md (d))."""
         q = self.check_q(q)
         batch = q.shape[:-1]
+        T = self._fast_poses(_flat(q), self._all_frames)  # (B, F, 4, 4), or None
+        if T is not None:
+            return T.reshape(batch + T.shape[1:])
         T = self._poses(_flat(q).t(), self._all_frames)  # (F, B, 4, 4)
         # A view of the frame-major result (each frame contiguous, as the
         # pytorch-kinematics drop-in wants): a copy would cost a third more.
@@ -473,6 +499,9 @@ class TorchRobot:
         _check_reference(reference)
         q = self.check_q(q)
         batch = q.shape[:-1]
+        fast = self._fast_jacobian(_flat(q), f, reference, with_pose=False)
+        if fast is not None:
+            return fast[0].reshape(batch + (6, self.nv))
         J, _ = self._jacobian_and_pose(_flat(q).t(), f, reference)
         return J.reshape(batch + (6, self.nv))
 
@@ -488,7 +517,12 @@ class TorchRobot:
 
     def _poses(self, qT: torch.Tensor, frames: tuple) -> torch.Tensor:
         """``T_world_frame`` of ``frames`` from ``qT (nq, B)``, frame-major
-        ``(n, B, 4, 4)`` (each frame contiguous)."""
+        ``(n, B, 4, 4)``: each frame contiguous on the plain path; on the fast
+        path a view of the batch-major result (a frame-major copy measured
+        slower for the drop-in's per-frame use)."""
+        T = self._fast_poses(qT.t(), frames)
+        if T is not None:
+            return T.transpose(0, 1)
         plan = self._plan(frames)
         H = plan.chain(self, qT).index_select(0, plan.frame_rows)  # (n, 8, B)
         T = torch.bmm(_monomials(H).transpose(1, 2), plan.pose_forms)  # (n, B, 16)
@@ -497,6 +531,9 @@ class TorchRobot:
 
     def _jacobian_and_pose(self, qT: torch.Tensor, f: int, reference: str):
         """``(J (B, 6, nv), T_world_frame (B, 4, 4))`` of frame ``f``."""
+        fast = self._fast_jacobian(qT.t(), f, reference, with_pose=True)
+        if fast is not None:
+            return fast
         plan = self._plan((f,))
         H = plan.chain(self, qT)
         X = _monomials(H)  # (rows, 32, B)
@@ -519,6 +556,30 @@ class TorchRobot:
             v, w = (v[..., None] * R).sum(-2), (w[..., None] * R).sum(-2)
         J = self._scatter(torch.cat([v, w], -1), vcols)  # (nv, B, 6)
         return J.permute(1, 2, 0), T
+
+    def _fast_poses(self, q: torch.Tensor, frames: tuple):
+        """The fast path's ``T_world_frame`` of ``frames`` from ``q (B, nq)``,
+        ``(B, n, 4, 4)``; None where the plain path must run."""
+        if self._fast_grad is None or q.shape[0] == 0:
+            return None
+        if torch.is_grad_enabled() and q.requires_grad:
+            return _FastFK.apply(q, self, frames)
+        T = self.robot.forward_kinematics(_numpy64(q), None if frames == self._all_frames else frames,
+                                          backend="numba")
+        return torch.from_numpy(T).to(self.dtype)
+
+    def _fast_jacobian(self, q: torch.Tensor, f: int, reference: str, with_pose: bool):
+        """The fast path's ``(J (B, 6, nv), T_world_frame (B, 4, 4) or None)``
+        from ``q (B, nq)``; None where the plain path must run (also when ``q``
+        needs a gradient: the Jacobian's derivative)."""
+        if self._fast_grad is None or q.shape[0] == 0 or (torch.is_grad_enabled() and q.requires_grad):
+            return None
+        q64 = _numpy64(q)
+        J = torch.from_numpy(self.robot.jacobian(q64, f, reference, backend="numba")).to(self.dtype)
+        if not with_pose:
+            return J, None
+        T = self.robot.forward_kinematics(q64, (f,), backend="numba")[:, 0]
+        return J, torch.from_numpy(T).to(self.dtype)
 
     def _scatter(self, cols: torch.Tensor, vcols) -> torch.Tensor:
         """Compact columns ``(n, B, k)`` into ``(nv, B, k)``, summing repeats (mimic)."""
@@ -581,6 +642,83 @@ class TorchRobot:
             z = torch.zeros_like(c)
             G = torch.cat([c, z, z, 2 * s, z, c * x + s * y, c * y - s * x, z], 0)
         return self._multi[i]["W"] @ G
+
+
+# ---------------------------------------------------------------------------
+# The CPU fast path
+# ---------------------------------------------------------------------------
+
+
+def _fast_grad_plan(robot: Robot):
+    """The backward's constants, or None when the fast path does not apply:
+    numba missing, no joints, or a floating / planar joint."""
+    if robot.nq == 0 or np.isin(robot.link_type, (FLOATING, PLANAR)).any():
+        return None
+    try:
+        from ._torch_grad import FKGradPlan
+    except ImportError:
+        return None
+    return FKGradPlan(robot)
+
+
+def _numpy64(q: torch.Tensor) -> np.ndarray:
+    """``q (B, nq)`` as a float64 numpy array (no copy when it already is one)."""
+    return q.detach().cpu().numpy().astype(np.float64, copy=False)
+
+
+class _FastFK(torch.autograd.Function):
+    """The compiled FK, ``q (B, nq) -> T (B, n, 4, 4)``, with the exact
+    backward of ``_torch_grad.py`` (first order only)."""
+
+    @staticmethod
+    def forward(ctx, q, tr, frames):
+        robot = tr.robot
+        q64 = _numpy64(q)
+        # The backward needs every link's pose (the joints' screws), not only frames'.
+        T_all = robot.forward_kinematics(q64, backend="numba")
+        T = T_all if frames == tr._all_frames else T_all[:, list(frames)]
+        ctx.T_all, ctx.frames, ctx.tr = T_all, np.asarray(frames, dtype=np.int64), tr
+        return torch.from_numpy(np.ascontiguousarray(T)).to(tr.dtype)
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, G):
+        from ._torch_grad import fk_vjp
+
+        tr = ctx.tr
+        try:
+            G64 = G.detach().cpu().numpy()
+        except RuntimeError:  # a batched G (vmap, autograd.functional.jacobian(vectorize=True))
+            return _fk_vjp_torch(tr, ctx.T_all, G, ctx.frames).to(tr.dtype), None, None
+        grad = fk_vjp(tr._fast_grad, ctx.T_all, G64, ctx.frames)
+        return torch.from_numpy(grad).to(tr.dtype), None, None
+
+
+def _fk_vjp_torch(tr: "TorchRobot", T_all: np.ndarray, G: torch.Tensor, frames: np.ndarray) -> torch.Tensor:
+    """``_torch_grad.fk_vjp`` in torch ops (matrix products only, so that vmap
+    can batch it): ``dL/dq_k = mult_k xi_k . sum_{f below k} (alpha(A_f), A_f[:3, 3])``,
+    ``A_f = G_f T_f^T``, the joint screw ``xi_k = Ad_{T_k} xi_k^local``."""
+    plan, robot = tr._fast_grad, tr.robot
+    F = len(robot.frame_names)
+    kw = dict(dtype=torch.float64, device=G.device)
+    T = torch.as_tensor(T_all, **kw)  # (B, F, 4, 4)
+    pick = torch.zeros((F, len(frames)), **kw)
+    pick[torch.as_tensor(frames), torch.arange(len(frames))] = 1.0
+    A = G.to(torch.float64) @ T[:, torch.as_tensor(frames)].transpose(-1, -2)  # (B, n, 4, 4)
+    c = torch.stack([A[..., 2, 1] - A[..., 1, 2], A[..., 0, 2] - A[..., 2, 0], A[..., 1, 0] - A[..., 0, 1],
+                     A[..., 0, 3], A[..., 1, 3], A[..., 2, 3]], -1)  # (B, n, 6)
+    S = (torch.tensor(robot.ancestors.T, **kw) @ pick) @ c  # subtree sums, (B, F, 6)
+    R, p = T[..., :3, :3], T[..., :3, 3]
+    xl = torch.as_tensor(plan.xi_local, **kw)[..., None]  # (F, 6, 1)
+    w = (R @ xl[:, :3]).squeeze(-1)
+    v = (R @ xl[:, 3:]).squeeze(-1) + torch.stack(
+        [p[..., 1] * w[..., 2] - p[..., 2] * w[..., 1], p[..., 2] * w[..., 0] - p[..., 0] * w[..., 2],
+         p[..., 0] * w[..., 1] - p[..., 1] * w[..., 0]], -1)
+    per_link = (w * S[..., :3]).sum(-1) + (v * S[..., 3:]).sum(-1)  # (B, F)
+    to_q = torch.zeros((F, plan.nq), **kw)
+    one = np.flatnonzero(plan.q_index >= 0)
+    to_q[torch.as_tensor(one), torch.as_tensor(plan.q_index[one])] = torch.as_tensor(plan.mult[one], **kw)
+    return per_link @ to_q
 
 
 # ---------------------------------------------------------------------------

@@ -53,8 +53,10 @@ def measure_robot(robot, frame: str, configs: int, seed: int) -> dict:
     from .sampling import sample
 
     Q = sample(robot.joint_types, robot.lower, robot.upper, configs, seed).Q
-    t32 = TorchRobot(robot, dtype=torch.float32, device="cpu")
-    t64 = TorchRobot(robot, dtype=torch.float64, device="cpu")
+    # fast=False: the plain torch evaluation in float32 (what runs on a GPU); the
+    # CPU fast path computes in float64 and only rounds its result.
+    t32 = TorchRobot(robot, dtype=torch.float32, device="cpu", fast=False)
+    t64 = TorchRobot(robot, dtype=torch.float64, device="cpu", fast=False)
     q32 = torch.as_tensor(Q, dtype=torch.float32)
     q64 = q32.to(torch.float64)  # the same numbers: only the evaluation differs
     with torch.no_grad():

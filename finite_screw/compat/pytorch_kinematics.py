@@ -321,7 +321,9 @@ class Chain:
         q = self._batch(th)
         T = self._torch._poses(q.t(), frames)  # (n, B, 4, 4)
         names = self.robot.frame_names
-        return {names[f]: Transform3d._wrap(T[k]) for k, f in enumerate(frames)}
+        # unbind, not T[k]: its backward is one stack, where n selects would
+        # each scatter into a zero (n, B, 4, 4) gradient.
+        return {names[f]: Transform3d._wrap(Tk) for Tk, f in zip(T.unbind(0), frames)}
 
     def forward_kinematics_tensor(self, th) -> torch.Tensor:
         """All frames' transforms ``(num_frames, B, 4, 4)`` in frame-index order."""

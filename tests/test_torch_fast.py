@@ -1,0 +1,219 @@
+"""The CPU fast path of TorchRobot: compiled FK / Jacobian, exact backward.
+
+References: the plain torch path (``fast=False``, itself tested against
+4x4 matrix products and Pinocchio in test_torch_backend.py) for equality,
+and central differences of the loss over ``robot_utils.reference_fk``
+(origin @ Rodrigues down the tree, no finite_screw code) for the gradient.
+"""
+
+from __future__ import annotations
+
+import warnings
+import zlib
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("numba")
+
+from finite_screw import Robot, robots  # noqa: E402
+from finite_screw.torch_backend import TorchRobot  # noqa: E402
+
+from robot_utils import FD_RTOL, FD_STEP, read_tree, reference_fk, sample_q  # noqa: E402
+
+#: Arms with a mimic finger (panda), a big tree with mimic grippers (pr2),
+#: and a mobile manipulator whose base is fixed here (tiago).
+CASES = ("panda", "pr2", "tiago")
+BATCH_SHAPES = ((), (1,), (3, 1, 2))
+REGIMES = ("uniform", "special", "near_identity")  # special: quarter/half-turns
+
+
+@lru_cache(maxsize=None)
+def model(case):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return Robot.from_urdf(robots.urdf_path(case), mimic=True)
+
+
+@lru_cache(maxsize=None)
+def tree(case):
+    return read_tree(str(robots.urdf_path(case)))
+
+
+@lru_cache(maxsize=None)
+def pair(case, dtype=torch.float64):
+    """(fast, plain) TorchRobots on the CPU."""
+    return (TorchRobot(model(case), dtype=dtype, device="cpu"),
+            TorchRobot(model(case), dtype=dtype, device="cpu", fast=False))
+
+
+def configs(case, shape, regime, seed=0):
+    n = int(np.prod(shape)) if shape else 1
+    rng = np.random.default_rng(zlib.crc32(repr((case, regime, seed)).encode()))
+    return sample_q(model(case), n, rng, regime, tree(case)).reshape(shape + (model(case).nq,))
+
+
+def grad_fn_names(t) -> set:
+    """Class names of every node of ``t``'s autograd graph."""
+    seen, stack = set(), [t.grad_fn]
+    while stack:
+        node = stack.pop()
+        if node is None or type(node).__name__ in seen:
+            continue
+        seen.add(type(node).__name__)
+        stack += [n for n, _ in node.next_functions]
+    return seen
+
+
+def loss_weights(case, shape, seed=1):
+    F = len(model(case).frame_names)
+    return torch.as_tensor(np.random.default_rng(seed).normal(size=shape + (F, 4, 4)))
+
+
+@pytest.mark.parametrize("regime", REGIMES)
+@pytest.mark.parametrize("shape", BATCH_SHAPES)
+@pytest.mark.parametrize("case", CASES)
+def test_fast_equals_plain_fk_and_jacobian(case, shape, regime):
+    fast, plain = pair(case)
+    assert fast._fast_grad is not None and plain._fast_grad is None
+    q = torch.as_tensor(configs(case, shape, regime))
+    T_fast, T_plain = fast.forward_kinematics(q), plain.forward_kinematics(q)
+    assert T_fast.shape == T_plain.shape == shape + (len(model(case).frame_names), 4, 4)
+    assert float((T_fast - T_plain).abs().max()) < 1e-12
+    ee = robots.info(case).end_effector
+    for reference in ("world", "local", "local_world_aligned"):
+        J_fast, J_plain = fast.jacobian(q, ee, reference), plain.jacobian(q, ee, reference)
+        assert J_fast.shape == J_plain.shape == shape + (6, model(case).nv)
+        assert float((J_fast - J_plain).abs().max()) < 1e-12, reference
+
+
+@pytest.mark.parametrize("regime", ("uniform", "special"))
+@pytest.mark.parametrize("case", CASES)
+def test_gradient_matches_plain_path_and_finite_differences(case, regime):
+    """dL/dq of L = sum_f <W_f, T_f>: fast == plain (1e-10), and == central
+    differences of L over 4x4 matrix products."""
+    fast, plain = pair(case)
+    shape = (3, 1, 2)
+    Q = configs(case, shape, regime, seed=2)
+    W = loss_weights(case, shape)
+    grads = []
+    for tr in (fast, plain):
+        q = torch.tensor(Q, requires_grad=True)
+        T = tr.forward_kinematics(q)
+        grads.append(torch.autograd.grad((W * T).sum(), q)[0])
+        assert ("_FastFKBackward" in grad_fn_names(T)) == (tr is fast)
+    assert float((grads[0] - grads[1]).abs().max()) < 1e-10
+
+    robot, names = model(case), model(case).frame_names
+    Qf, Wf = Q.reshape(-1, robot.nq), W.numpy().reshape((-1,) + W.shape[-3:])
+
+    def loss(n, q):
+        ref = reference_fk(robot, tree(case), q, mimic=True)
+        return float((Wf[n] * np.stack([ref[f] for f in names])).sum())
+
+    g = grads[0].numpy().reshape(-1, robot.nq)
+    for n in range(2):  # two configurations keep the reference's Python loop short
+        fd = np.array([(loss(n, Qf[n] + FD_STEP * e) - loss(n, Qf[n] - FD_STEP * e)) / (2 * FD_STEP)
+                       for e in np.eye(robot.nq)])
+        assert np.abs(g[n] - fd).max() <= FD_RTOL * max(1.0, np.abs(fd).max()), n
+
+
+@pytest.mark.parametrize("case", ("panda", "pr2"))
+def test_float32_fast_path_within_1e5_m(case):
+    fast32 = pair(case, torch.float32)[0]
+    assert fast32._fast_grad is not None
+    Q = configs(case, (8,), "special")
+    q32 = torch.tensor(Q, dtype=torch.float32, requires_grad=True)
+    T32 = fast32.forward_kinematics(q32)
+    assert T32.dtype == torch.float32 and "_FastFKBackward" in grad_fn_names(T32)
+    # The reference: the float32 inputs evaluated in float64 on the plain path.
+    T64 = pair(case)[1].forward_kinematics(q32.detach().double())
+    assert float((T32.detach().double() - T64).abs().max()) < 1e-5
+    (g32,) = torch.autograd.grad(T32[..., :3, 3].sum(), q32)
+    q64 = q32.detach().double().requires_grad_(True)
+    (g64,) = torch.autograd.grad(pair(case)[1].forward_kinematics(q64)[..., :3, 3].sum(), q64)
+    assert g32.dtype == torch.float32
+    assert float((g32.double() - g64).abs().max()) < 1e-5 * max(1.0, float(g64.abs().max()))
+
+
+def test_jacobian_with_grad_takes_the_plain_path():
+    """A Jacobian of a q that needs a gradient is differentiable (second
+    derivatives of FK): its q-gradient matches central differences of the
+    fast (compiled) Jacobian."""
+    fast, _ = pair("panda")
+    Q = configs("panda", (2,), "uniform", seed=3)
+    W = torch.as_tensor(np.random.default_rng(4).normal(size=(2, 6, model("panda").nv)))
+    q = torch.tensor(Q, requires_grad=True)
+    J = fast.jacobian(q, "panda_hand", "local_world_aligned")
+    assert J.requires_grad
+    (g,) = torch.autograd.grad((W * J).sum(), q)
+    fd = np.stack([((W * fast.jacobian(torch.as_tensor(Q + 1e-6 * e), "panda_hand", "local_world_aligned")).sum()
+                    - (W * fast.jacobian(torch.as_tensor(Q - 1e-6 * e), "panda_hand", "local_world_aligned")).sum())
+                   .item() / 2e-6 for e in np.eye(Q.size).reshape(Q.size, *Q.shape)]).reshape(Q.shape)
+    assert np.abs(g.numpy() - fd).max() <= FD_RTOL * max(1.0, np.abs(fd).max())
+
+
+def test_plain_path_for_floating_base_and_double_backward():
+    """A floating base is not on the fast path; fast=False gives second derivatives."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        a1 = Robot.from_urdf(robots.urdf_path("a1"), floating_base=True)
+    tr = TorchRobot(a1, device="cpu")
+    assert tr._fast_grad is None
+    q = torch.zeros(a1.nq, dtype=torch.float64)
+    q[6] = 1.0
+    q.requires_grad_(True)
+    assert "_FastFKBackward" not in grad_fn_names(tr.forward_kinematics(q))
+
+    plain = pair("panda")[1]
+    q = torch.tensor(configs("panda", (), "uniform"), requires_grad=True)
+    (g,) = torch.autograd.grad(plain.forward_kinematics(q)[..., :3, 3].sum(), q, create_graph=True)
+    (h,) = torch.autograd.grad(g.sum(), q)  # would raise on the once-differentiable fast path
+    assert torch.isfinite(h).all()
+    fast = pair("panda")[0]
+    (gf,) = torch.autograd.grad(fast.forward_kinematics(q)[..., :3, 3].sum(), q, create_graph=True)
+    with pytest.raises(RuntimeError):
+        torch.autograd.grad(gf.sum(), q)
+
+
+def test_drop_in_takes_the_fast_path():
+    """The pytorch-kinematics drop-in: FK (all frames, and a serial chain's
+    end) through the fast backward, its gradient == central differences of
+    the compiled FK."""
+    from finite_screw.compat import pytorch_kinematics as dk
+
+    data = robots.urdf_path("panda").read_bytes()
+    chain = dk.build_chain_from_urdf(data).to(dtype=torch.float64)
+    serial = dk.build_serial_chain_from_urdf(data, "panda_hand").to(dtype=torch.float64)
+    rng = np.random.default_rng(5)
+    for c in (chain, serial):
+        n = len(c.get_joint_parameter_names())
+        Q = rng.uniform(-1, 1, (3, n))
+        W = torch.as_tensor(rng.normal(size=(3, 4, 4)))
+        q = torch.tensor(Q, requires_grad=True)
+        out = c.forward_kinematics(q)
+        T = out["panda_hand"].get_matrix() if isinstance(out, dict) else out.get_matrix()
+        assert "_FastFKBackward" in grad_fn_names(T)
+        (g,) = torch.autograd.grad((W * T).sum(), q)
+
+        def loss(Qx):
+            o = c.forward_kinematics(torch.as_tensor(Qx))
+            return float((W * (o["panda_hand"] if isinstance(o, dict) else o).get_matrix()).sum())
+
+        fd = np.stack([(loss(Q + FD_STEP * e) - loss(Q - FD_STEP * e)) / (2 * FD_STEP)
+                       for e in np.eye(Q.size).reshape(Q.size, *Q.shape)]).reshape(Q.shape)
+        assert np.abs(g.numpy() - fd).max() <= FD_RTOL * max(1.0, np.abs(fd).max())
+
+
+def test_vectorized_jacobian_of_fast_fk_matches_plain_path():
+    """``autograd.functional.jacobian(vectorize=True)`` batches the backward's
+    gradient, which numpy cannot take: the backward's torch-op form runs
+    instead, and equals the plain path's (pr2: mimic multipliers of -1)."""
+    fast, plain = pair("pr2")
+    q = torch.as_tensor(configs("pr2", (), "special", seed=6))
+    idx = [3, len(model("pr2").frame_names) - 1]
+    dT = [torch.autograd.functional.jacobian(lambda x, tr=tr: tr.forward_kinematics(x)[idx], q, vectorize=True)
+          for tr in (fast, plain)]
+    assert float((dT[0] - dT[1]).abs().max()) < 1e-10
