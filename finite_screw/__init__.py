@@ -17,6 +17,7 @@ from .errors import (
     InvalidInputError,
     JointNotFoundError,
     NotFoundError,
+    RobotDataNotFoundError,
     RobotNotFoundError,
     URDFError,
 )
@@ -52,6 +53,7 @@ __all__ = [
     "InvalidInputError",
     "JointNotFoundError",
     "NotFoundError",
+    "RobotDataNotFoundError",
     "RobotNotFoundError",
     "URDFError",
     "__version__",

@@ -18,6 +18,7 @@ __all__ = [
     "FrameNotFoundError",
     "JointNotFoundError",
     "RobotNotFoundError",
+    "RobotDataNotFoundError",
 ]
 
 
@@ -33,6 +34,13 @@ class URDFError(InvalidInputError):
     """A URDF cannot be turned into a kinematic tree.
 
     The message names the file (or ``<string>``) and the element at fault.
+    """
+
+
+class RobotDataNotFoundError(InvalidInputError, FileNotFoundError):
+    """A robot's data (example-robot-data, a URDF file) is not on this machine.
+
+    Also a FileNotFoundError, so ``except FileNotFoundError`` keeps working.
     """
 
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from .errors import NotFoundError, RobotNotFoundError
+from .errors import NotFoundError, RobotDataNotFoundError, RobotNotFoundError
 
 __all__ = [
     "KINDS",
@@ -101,13 +101,13 @@ def examples_robot_data_dir() -> Path:
 
     Looked up, in order: ``$FINITE_SCREW_ROBOTS_DIR``; the installed
     distribution's files; ``cmeel.prefix/...`` under every ``sys.path`` and
-    site-packages folder. Raises ``FileNotFoundError`` with install advice.
+    site-packages folder. Raises ``RobotDataNotFoundError`` (a FileNotFoundError) with install advice.
     """
     override = os.environ.get(ROBOTS_DIR_ENV)
     if override:
         path = Path(override).expanduser()
         if not path.is_dir():
-            raise FileNotFoundError(f"{ROBOTS_DIR_ENV}={override!r} is not a folder")
+            raise RobotDataNotFoundError(f"{ROBOTS_DIR_ENV}={override!r} is not a folder")
         return path
 
     candidates: list[Path] = []
@@ -126,7 +126,7 @@ def examples_robot_data_dir() -> Path:
     for path in candidates:
         if path.is_dir():
             return path
-    raise FileNotFoundError(
+    raise RobotDataNotFoundError(
         f"example-robot-data is not installed (looked for {_ERD_SUBDIR} on sys.path); "
         f"{_INSTALL_HINT}, or set {ROBOTS_DIR_ENV} to its robots/ folder"
     )
@@ -141,7 +141,7 @@ def urdf_path(name: str) -> Path:
     """The URDF file of robot ``name``."""
     path = examples_robot_data_dir() / _entry(name)["path"]
     if not path.is_file():
-        raise FileNotFoundError(
+        raise RobotDataNotFoundError(
             f"robot {name!r}: {path} is missing; is this example-robot-data version too old? {_INSTALL_HINT}"
         )
     return path

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+import finite_screw
+
 from finite_screw import robots
 from finite_screw.errors import NotFoundError, RobotNotFoundError, URDFError
 from finite_screw.urdf import parse_urdf
@@ -133,7 +135,7 @@ def test_not_installed(monkeypatch):
     monkeypatch.setattr(sys, "path", [])
     monkeypatch.setattr(site, "getsitepackages", lambda: [])
     monkeypatch.setattr(site, "getusersitepackages", lambda: "/nonexistent")
-    with pytest.raises(FileNotFoundError, match=r"pip install 'finite-screw\[validation\]'"):
+    with pytest.raises(finite_screw.RobotDataNotFoundError, match=r"pip install 'finite-screw\[validation\]'"):
         robots.examples_robot_data_dir()
     # The table still checks out without the data.
     assert robots.check_registry() == []
