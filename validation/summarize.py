@@ -52,13 +52,14 @@ def _agreement(data: dict) -> list[str]:
             f"{worst('fk_position')} | {worst('fk_rotation')} | {worst('jacobian')} | "
             f"{tol_fk:.0e} / {max(tol_j):.0e} |"
         )
-    fails: dict[str, list[str]] = {}
+    fails: dict[tuple[str, str], list[str]] = {}
     for f in data.get("load_failures", []):
-        fails.setdefault(f["system"], []).append(f["robot"])
+        fails.setdefault((f["system"], f.get("mimic", "")), []).append(f["robot"])
     if fails:
         lines.append("")
         lines.append("Load failures: " + "; ".join(
-            f"{system}: {', '.join(sorted(set(rs)))}" for system, rs in sorted(fails.items())) + ".")
+            f"{system} ({mimic}): {', '.join(sorted(set(rs)))}"
+            for (system, mimic), rs in sorted(fails.items())) + ".")
     outliers = sorted({(r["robot"], r["outlier"]) for r in records if r.get("outlier")})
     if outliers:
         lines.append("")
