@@ -800,7 +800,7 @@ def check_output_bytes(what: str, batch: tuple, inner: tuple) -> None:
             f"{what}: the result for {B} configurations, shape {batch + inner} float64, needs "
             f"{n} bytes ({n / 2**30:.2f} GiB), above the limit of {limit} bytes "
             f"(${MAX_BYTES_ENV}, default {DEFAULT_MAX_BYTES}); {hint}stream q in chunks: "
-            f"for start, x in finite_screw._kernels.iter_chunks(robot.{what}, q, chunk=10000): ..."
+            f"for start, x in finite_screw.iter_chunks(robot.{what}, q, chunk=10000): ..."
         )
 
 

@@ -305,7 +305,7 @@ class Robot:
         agree to 1e-13. A result larger than ``$FINITE_SCREW_MAX_BYTES``
         (default 4 GiB) raises InvalidInputError naming the bytes it needs:
         ask for fewer ``frames``, or stream the batch with
-        ``finite_screw._kernels.iter_chunks(robot.forward_kinematics, q)``.
+        ``finite_screw.iter_chunks(robot.forward_kinematics, q)``.
         """
         # The kernels' FK, cached on the robot by the first call of this
         # backend and read here directly: the lean path (~1 us) of one configuration.
