@@ -4,7 +4,7 @@ The kernels evaluate exactly the math of ``robot.py`` (the readable numpy
 reference) over the Robot's arrays:
 
 - FK: ``h_chain[i] = h_joint(i) △ h_chain[parent]`` (the homogeneous triangle
-  product of THEORY.md (e), then normalised), ``T_world_i = T(h_chain[i]) @ M_i``
+  product of THEORY.md (e)), ``T_world_i = T(h_chain[i]) @ M_i``
   (THEORY.md (d): the chain ``S_n △ ... △ S_1``);
 - Jacobian: the derivative law (Eq. 22-25) re-based at the current pose: the
   column of a 1-DoF joint at link i is ``mult_i Ad_{h_chain[parent]} xi_i``, a
@@ -17,9 +17,19 @@ that change no value beyond it:
 
 - a fixed joint's factor is the identity, whose product is the parent
   itself, exactly: its link shares the parent's screw (nothing computed);
-- every screw multiplied is unit to rounding, so the normalising scale
-  ``1/sqrt(n2)`` is ``1.5 - n2/2`` and ``1/n2`` is ``2 - n2`` to
-  ``O((n2 - 1)^2) ~ 1e-31`` (``_normalize``, ``_pose``);
+- a 1-DoF joint's screw ``(cos, 2 sin xi_w, 0, 2 sin xi_v)`` is linear in
+  ``(cos, 2 sin)``, so its product with the parent is ``cos h + 2 sin (xi
+  △' h)`` (``_joint_product``: the zero terms of ``_product`` dropped);
+- the chain is not renormalised after each product: the norm ``w^2 +
+  |a|^2/4`` is multiplicative (a quaternion's), so a product of unit
+  screws is unit to rounding, ``n2 = 1 + d`` with ``|d|`` a few ulps per
+  product; ``_pose`` divides by ``n2`` as ``2 - n2`` (exact to ``O(d^2) ~
+  1e-30``) and reads ``p`` from the vector part of ``2 q_d q_r^*``, which the
+  drift of ``w c + a.b/4`` (its scalar part) does not enter. Normalising
+  every product would sit on the chain's critical path (each link waits for
+  its parent);
+- multiply-adds may be fused (``fastmath={"contract"}``: one rounding
+  instead of two; no other IEEE rule is relaxed, so NaN and inf tests hold);
 - ``sin`` and ``cos`` are one branch-free polynomial evaluation
   (``_sincos``, within an ulp of libm; libm beyond ``SINCOS_LIMIT``).
 
@@ -123,13 +133,18 @@ _FLOAT64 = np.dtype(np.float64)
 _SMALL_BYTES = 2**20
 
 
+# FMA contraction only: every other IEEE rule stays (NaN and inf tests, the
+# order of the additions). A fused multiply-add rounds once instead of twice.
+_FASTMATH = {"contract"}
+
+
 def _jit(fn):
     """Compile a helper, inlined into its caller before typing (no call, no
     array reference counting per frame); plain Python without numba.
     ``error_model="numpy"``: a division is IEEE (no zero test), so loops vectorize."""
     if not AVAILABLE:
         return fn
-    return numba.njit(cache=True, fastmath=False, error_model="numpy", inline="always")(fn)
+    return numba.njit(cache=True, fastmath=_FASTMATH, error_model="numpy", inline="always")(fn)
 
 
 def _jit_block(fn=None, signature=None):
@@ -140,8 +155,8 @@ def _jit_block(fn=None, signature=None):
     if not AVAILABLE:
         return fn
     if signature is None:
-        return numba.njit(cache=True, fastmath=False, error_model="numpy")(fn)
-    return numba.njit(signature, cache=True, fastmath=False, error_model="numpy")(fn)
+        return numba.njit(cache=True, fastmath=_FASTMATH, error_model="numpy")(fn)
+    return numba.njit(signature, cache=True, fastmath=_FASTMATH, error_model="numpy")(fn)
 
 
 def _kernel(signature, parallel=False):
@@ -149,7 +164,7 @@ def _kernel(signature, parallel=False):
     def wrap(fn):
         if not AVAILABLE:
             return fn
-        return numba.njit(signature, cache=True, fastmath=False, error_model="numpy", parallel=parallel)(fn)
+        return numba.njit(signature, cache=True, fastmath=_FASTMATH, error_model="numpy", parallel=parallel)(fn)
     return wrap
 
 
@@ -235,14 +250,39 @@ def _product(h1, h2):
 
 
 @_jit
+def _joint_product(c, s2, xi, h2):
+    """``h_joint △ h2`` for a 1-DoF joint's screw ``h_joint = (c, s2 xi_w, 0,
+    s2 xi_v)`` (Eq. 3 in homogeneous form; a prismatic joint: ``c = 1``,
+    ``s2 = x``, ``xi_w = 0``). The product is bilinear and ``h_joint`` is
+    linear in ``(c, s2)``, so it is ``c h2 + s2 (xi △' h2)``, where ``△'``
+    is ``_product`` with ``h1 = (0, xi_w, 0, xi_v)``: the zero terms are
+    dropped (about half the multiplications of ``_product``)."""
+    x0, x1, x2, x3, x4, x5 = xi
+    w2, ax2, ay2, az2, c2, bx2, by2, bz2 = h2
+    dw = -(x0 * ax2 + x1 * ay2 + x2 * az2) / 4
+    dax = w2 * x0 - 0.5 * (x1 * az2 - x2 * ay2)
+    day = w2 * x1 - 0.5 * (x2 * ax2 - x0 * az2)
+    daz = w2 * x2 - 0.5 * (x0 * ay2 - x1 * ax2)
+    dc = -((x0 * bx2 + x1 * by2 + x2 * bz2) + (ax2 * x3 + ay2 * x4 + az2 * x5)) / 4
+    kx = (x1 * bz2 - x2 * by2) + (x4 * az2 - x5 * ay2)  # xi_w x b2 + xi_v x a2
+    ky = (x2 * bx2 - x0 * bz2) + (x5 * ax2 - x3 * az2)
+    kz = (x0 * by2 - x1 * bx2) + (x3 * ay2 - x4 * ax2)
+    dbx = w2 * x3 - 0.5 * kx + c2 * x0
+    dby = w2 * x4 - 0.5 * ky + c2 * x1
+    dbz = w2 * x5 - 0.5 * kz + c2 * x2
+    return (c * w2 + s2 * dw, c * ax2 + s2 * dax, c * ay2 + s2 * day, c * az2 + s2 * daz,
+            c * c2 + s2 * dc, c * bx2 + s2 * dbx, c * by2 + s2 * dby, c * bz2 + s2 * dbz)
+
+
+@_jit
 def _normalize(h):
     """``screw._normalize``: scale to ``w^2 + |a|^2/4 = 1``, project onto ``w c + a.b/4 = 0``.
 
-    Every screw the kernels multiply is unit to rounding (joint screws by
-    construction, products of unit screws), so ``n2 = 1 + d`` with ``|d|`` a
-    few ulps, and ``1/sqrt(n2) = 1.5 - n2/2`` (one Newton step from 1) to
-    ``O(d^2) ~ 1e-31``: the same scale without a square root and a division
-    on the chain's critical path."""
+    Applied where a screw is built from several factors (a floating or
+    planar joint's ``K G(q) K^-1``). Those are unit to rounding, so ``n2 = 1
+    + d`` with ``|d|`` a few ulps, and ``1/sqrt(n2) = 1.5 - n2/2`` (one
+    Newton step from 1) to ``O(d^2) ~ 1e-31``: the same scale without a
+    square root and a division."""
     w, ax, ay, az, c, bx, by, bz = h
     s = 1.5 - 0.5 * (w * w + (ax * ax + ay * ay + az * az) / 4)
     # The constraint w c + a.b/4 of the scaled screw is s^2 times that of h:
@@ -414,7 +454,7 @@ def _multi_dof_lanes(Q, b0, nb, i, p, kind, k, P, H):
     for b in range(nb):
         h, s = _multi_dof_h(Q[b0 + b], k, P, i, kind)
         status = max(status, s)
-        _set_lane(H[i], b, _normalize(_product(h, _lane(H[p], b))))
+        _set_lane(H[i], b, _product(h, _lane(H[p], b)))
     return status
 
 
@@ -451,10 +491,10 @@ def _chain_block(Q, b0, nb, plan, P, H, S, Qt):
                 for b in range(nb):
                     S[_SC * LANES + b] = 1.0
                     S[(_SC + 1) * LANES + b] = x[b]
+            xi = (x0, x1, x2, x3, x4, x5)
             for b in range(nb):
                 c, s2 = S[_SC * LANES + b], S[(_SC + 1) * LANES + b]
-                h = (c, s2 * x0, s2 * x1, s2 * x2, 0.0, s2 * x3, s2 * x4, s2 * x5)
-                _set_lane(Hi, b, _normalize(_product(h, _lane(Hp, b))))
+                _set_lane(Hi, b, _joint_product(c, s2, xi, _lane(Hp, b)))
         else:
             status = max(status, _multi_dof_lanes(Q, b0, nb, i, p, kind, k, P, H))
     return status
@@ -495,6 +535,7 @@ def _fk_range(Q, start, stop, plan, P, out):
     T = np.empty(K * 12 * LANES)  # the block's poses, lane-last
     flat = out.reshape(out.size)
     status = _OK
+    F = P.shape[0]
     for b0 in range(start, stop, LANES):
         nb = min(LANES, stop - b0)
         status = max(status, _chain_block(Q, b0, nb, plan, P, H, S, Qt))
@@ -503,7 +544,12 @@ def _fk_range(Q, start, stop, plan, P, out):
             if slot < 0:
                 continue
             M = _params(P, plan[r, _LINK], _M, 12)
-            Hi, Ts = H[plan[r, _ROW]], T[slot * 12 * LANES:(slot + 1) * 12 * LANES]
+            row, Ts = plan[r, _ROW], T[slot * 12 * LANES:(slot + 1) * 12 * LANES]
+            if row == F:  # below the root's fixed joints: T(identity) @ M = M, exactly
+                for b in range(nb):
+                    _set_pose(Ts, 0, b, M[0:3] + M[4:7] + M[8:11], (M[3], M[7], M[11]))
+                continue
+            Hi = H[row]
             for b in range(nb):  # T_world_i = T(h_chain) @ M_i
                 R, p = _pose(_lane(Hi, b))
                 Rf, pf = _times_M(R, p, M)
@@ -613,15 +659,13 @@ def _chain_one(q, plan, P, H):
         if kind == FIXED:  # kept in the parent's row
             continue
         if kind == REVOLUTE or kind == PRISMATIC:
-            c, s2 = CS[r, 0], CS[r, 1]
-            w = s2 if kind == REVOLUTE else 0.0
-            hj = (c, w * P[i, _XI], w * P[i, _XI + 1], w * P[i, _XI + 2], 0.0,
-                  s2 * P[i, _XI + 3], s2 * P[i, _XI + 4], s2 * P[i, _XI + 5])
+            xi = (P[i, _XI], P[i, _XI + 1], P[i, _XI + 2], P[i, _XI + 3], P[i, _XI + 4], P[i, _XI + 5])
+            h = _joint_product(CS[r, 0], CS[r, 1], xi, _params(H, p, 0, 8))
         else:
             hj, st = _multi_dof_h(q, k, P, i, kind)
             status = max(status, st)
-        H[i, 0], H[i, 1], H[i, 2], H[i, 3], H[i, 4], H[i, 5], H[i, 6], H[i, 7] = \
-            _normalize(_product(hj, _params(H, p, 0, 8)))
+            h = _product(hj, _params(H, p, 0, 8))
+        H[i, 0], H[i, 1], H[i, 2], H[i, 3], H[i, 4], H[i, 5], H[i, 6], H[i, 7] = h
     return status
 
 

@@ -136,6 +136,46 @@ def test_fast_fk_matches_matrix_product_reference(case):
             assert np.abs(T_one[f] - ref[name]).max() <= 1e-12, (case, name)
 
 
+def serial_chain_urdf(n: int, seed: int) -> str:
+    """A serial chain of ``n`` revolute joints with random axes and origins
+    (short links: the end stays within a few metres)."""
+    rng = np.random.default_rng(seed)
+    links = "".join(f'<link name="l{i}"/>' for i in range(n + 1))
+    joints = []
+    for i in range(n):
+        xyz, rpy, axis = rng.uniform(-0.02, 0.02, 3), rng.uniform(-math.pi, math.pi, 3), rng.normal(size=3)
+        joints.append(f'<joint name="j{i}" type="continuous"><parent link="l{i}"/><child link="l{i + 1}"/>'
+                      f'<origin xyz="{" ".join(map(repr, xyz.tolist()))}" rpy="{" ".join(map(repr, rpy.tolist()))}"/>'
+                      f'<axis xyz="{" ".join(map(repr, axis.tolist()))}"/></joint>')
+    return f'<robot name="chain{n}">{links}{"".join(joints)}</robot>'
+
+
+@needs_numba
+@pytest.mark.parametrize("regime", ["uniform", "half_turns"])
+def test_deep_chain_stays_rigid_without_renormalising(regime):
+    """The kernels do not renormalise the chain after each product (the
+    module docstring): on a 400-joint chain the last frame still agrees with
+    the 4x4 product reference and with the numpy path (which renormalises),
+    and its rotation is orthonormal, in both the batched and the one-
+    configuration paths."""
+    n = 400
+    text = serial_chain_urdf(n, seed=11)
+    robot, tree = Robot.from_urdf(text), read_tree(text)
+    rng = np.random.default_rng(4)
+    Q = rng.uniform(-math.pi, math.pi, (BIG, n))
+    if regime == "half_turns":
+        Q = np.where(rng.random(Q.shape) < 0.5, math.pi * rng.choice([-1.0, 1.0], Q.shape), Q)
+    T_fast = robot.forward_kinematics(Q, backend="numba")
+    assert np.abs(T_fast - robot.forward_kinematics(Q, backend="numpy")).max() <= 1e-12
+    R = T_fast[:, -1, :3, :3]
+    assert np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max() <= 1e-13
+    for q in Q[:3]:
+        ref = reference_fk(robot, tree, q, mimic=True)[f"l{n}"]
+        assert np.abs(robot.forward_kinematics(q, backend="numba")[-1] - ref).max() <= 1e-12
+        J_fast = robot.jacobian(q, f"l{n}", "world", backend="numba")
+        assert np.abs(J_fast - robot.jacobian(q, f"l{n}", "world", backend="numpy")).max() <= 1e-12
+
+
 @needs_numba
 @pytest.mark.parametrize("case", ("panda", "a1:floating", "tree_all_types"))
 def test_fast_jacobian_matches_finite_differences(case):

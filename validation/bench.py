@@ -25,6 +25,9 @@ same seeded configurations for every system, after a warm-up call):
   plus copying every link frame's pose into a ``(B, F, 4, 4)`` array.
 - ``pytorch-kinematics``: ``chain.forward_kinematics(th)`` on a float64 CPU
   tensor, all frames (its dict of transforms, not stacked: in its favour).
+- ``write floor (np.empty + fill)``: no kinematics, only allocating the
+  ``(B, F, 4, 4)`` float64 result and writing it (numpy's memset): the
+  memory traffic every FK that returns this array pays, a floor for ours.
 
 ``jacobian``: the end effector's (``finite_screw.robots.info(name).end_effector``,
 else the last link) Jacobian in ``local_world_aligned``, the one reference all
@@ -43,11 +46,12 @@ reported (flag ``scaled``), since a loop's time per configuration does not
 depend on its length and theirs flattens well before. The compiled kernels
 always run the full batch.
 
-The summary checks issue #5's targets (``TARGETS``) with PASS/FAIL. The
-Pinocchio ones are timed once more, ours and Pinocchio in alternating
-repeats, so that both see the same machine state (the speed-up is the
-median of the per-repeat ratios); the pytorch-kinematics one comes from the
-tables (alternating with torch would charge its spinning thread pool to us).
+The summary checks issue #5's targets (``TARGETS``) with PASS/FAIL. Each
+target is timed once more after the tables, ours and the peer in
+alternating repeats, so that both see the same machine state (the speed-up
+is the median of the per-repeat ratios); each timed block follows an untimed
+call of the same system, so that neither pays for the caches the other just
+evicted.
 
 All robots load with ``mimic=False`` (followers are independent joints), so
 that the three systems evaluate the same joints and configurations (the
@@ -91,6 +95,9 @@ BATCH_CAP = 10000
 POINT_S = 0.25
 REFERENCE = "local_world_aligned"
 OURS = "finite-screw (numba)"
+#: Not a kinematics system: ``np.empty((B, F, 4, 4)).fill(1.0)`` (memset),
+#: what writing the FK result alone costs on this machine.
+FLOOR = "write floor (np.empty + fill)"
 
 #: Issue #5's targets: (label, robot, quantity, batch, peer, minimum speed-up of ours).
 TARGETS = (
@@ -129,7 +136,13 @@ def _time(fn, n_configs: int) -> dict:
 def _time_pair(a, n_a: int, b, n_b: int, seconds: float | None = None) -> dict:
     """``a`` and ``b`` timed in alternation (so that both see the same machine
     state): medians of their time per configuration, and the median over
-    repeats of ``b``'s time over ``a``'s (the speed-up of ``a``)."""
+    repeats of ``b``'s time over ``a``'s (the speed-up of ``a``).
+
+    Each timed block follows one untimed call of the same function: the
+    other system's block has just evicted its caches (pytorch-kinematics
+    allocates hundreds of MB per call at B = 1e4), which no user of one
+    library pays, and a block of calls to one system is what the tables
+    time too."""
     calls = []
     for fn in (a, b):
         fn()  # warm-up
@@ -140,6 +153,7 @@ def _time_pair(a, n_a: int, b, n_b: int, seconds: float | None = None) -> dict:
     deadline = time.perf_counter() + (4 * POINT_S if seconds is None else seconds)
     while len(per_a) < 5 or (time.perf_counter() < deadline and len(per_a) < 101):
         for fn, inner, n, sink in ((a, calls[0], n_a, per_a), (b, calls[1], n_b, per_b)):
+            fn()  # back to this system's warm state
             t0 = time.perf_counter()
             for _ in range(inner):
                 fn()
@@ -231,6 +245,12 @@ class _Systems:
             self.notes.append("numba is not installed: no finite-screw (numba) timings")
         self.makers[("finite-screw (numpy)", "fk")] = fk("numpy", BATCH_CAP)
         self.makers[("finite-screw (numpy)", "jacobian")] = jac("numpy", BATCH_CAP)
+
+        shape = (len(robot.frame_names), 4, 4)
+
+        def floor(B):  # no kinematics: allocating and writing the (B, F, 4, 4) result alone
+            return (lambda: np.empty((B,) + shape).fill(1.0)), B
+        self.makers[(FLOOR, "fk")] = floor
 
     def _pinocchio(self, path):
         try:
@@ -401,15 +421,13 @@ def run(robots=DEFAULT_ROBOTS, batches=DEFAULT_BATCHES, quantities=QUANTITIES, s
                     progress(f"  {name:14s} {quantity:8s} B={B:<7d} {system:28s} "
                              f"{t['per_config_s'] * 1e6:10.3f} us/config")
         for label, robot_name, quantity, B, peer, need in TARGETS:  # side by side, alternating
-            # Not against torch: its thread pool, still spinning after each of
-            # its calls, would slow the next call of ours (a cost no user of
-            # one library pays); the tables time each system in its own block.
-            if robot_name != name or quantity not in quantities or B not in batches or "pinocchio" not in peer:
+            if robot_name != name or quantity not in quantities or B not in batches:
                 continue
             if (OURS, quantity) not in systems.makers or (peer, quantity) not in systems.makers:
                 continue
             (fa, na), (fb, nb) = systems.makers[(OURS, quantity)](B), systems.makers[(peer, quantity)](B)
-            paired[label] = _time_pair(fa, na, fb, nb)
+            # A pytorch-kinematics call at B = 1e4 takes ~50 ms: a longer pair for enough repeats.
+            paired[label] = _time_pair(fa, na, fb, nb, seconds=None if "pinocchio" in peer else 8 * POINT_S)
             del fa, fb
         peaks[name] = _peak_rss()
         del systems
@@ -460,17 +478,19 @@ def _targets(results, paired) -> list:
     by = {(r["robot"], r["quantity"], r["batch"], r["system"]): r for r in results}
     out = []
     for label, robot, quantity, batch, peer, need in TARGETS:
+        a, b = by.get((robot, quantity, batch, OURS)), by.get((robot, quantity, batch, peer))
+        tables = None if a is None or b is None else b["per_config_s"] / a["per_config_s"]
         if label in paired:
             p = paired[label]
             row = {"ours_us": p["ours_s"] * 1e6, "peer_us": p["peer_s"] * 1e6, "speedup": p["speedup"],
                    "repeats": p["repeats"], "how": "side by side, alternating repeats"}
-        else:
-            a, b = by.get((robot, quantity, batch, OURS)), by.get((robot, quantity, batch, peer))
-            if a is None or b is None:
-                out.append({"target": label, "need": need, "speedup": None, "status": "NOT RUN"})
-                continue
+        elif tables is not None:
             row = {"ours_us": a["per_config_s"] * 1e6, "peer_us": b["per_config_s"] * 1e6,
-                   "speedup": b["per_config_s"] / a["per_config_s"], "how": "from the tables"}
+                   "speedup": tables, "how": "from the tables"}
+        else:
+            out.append({"target": label, "need": need, "speedup": None, "status": "NOT RUN"})
+            continue
+        row["tables_speedup"] = tables
         out.append({"target": label, "need": need, **row, "status": "PASS" if row["speedup"] >= need else "FAIL"})
     return out
 
@@ -558,18 +578,28 @@ def markdown(report: dict) -> str:
                             "loaded from it otherwise)") + ".", "",
              "Versions: " + ", ".join(f"{k} {v}" for k, v in env["versions"].items()) + ".", "",
              "## Targets (issue #5)", "",
-             "The Pinocchio targets are timed again after the tables, ours and Pinocchio in alternating "
-             "repeats (the speed-up: the median of per-repeat ratios); the pytorch-kinematics target "
-             "comes from the tables, where each system runs in its own block (torch's thread pool keeps "
-             "spinning after its calls and would slow an alternating partner).", "",
-             "| target | ours (us/config) | peer (us/config) | speed-up | needed | status |",
-             "|---|---:|---:|---:|---:|---|"]
+             "Each target is timed again after the tables, ours and the peer in alternating repeats, "
+             "each timed block after one untimed call of the same system (the speed-up: the median of "
+             "the per-repeat ratios; the times: medians). The table value of the same point is given "
+             "beside it: the tables time each system in its own block, minutes apart, so their ratio "
+             "also holds the machine's drift between the two.", "",
+             "| target | ours (us/config) | peer (us/config) | speed-up | repeats | from the tables | needed | status |",
+             "|---|---:|---:|---:|---:|---:|---:|---|"]
     for t in report["targets"]:
         if t["speedup"] is None:
-            lines.append(f"| {t['target']} | | | | {t['need']:g}x | {t['status']} |")
+            lines.append(f"| {t['target']} | | | | | | {t['need']:g}x | {t['status']} |")
         else:
+            tables = f"{t['tables_speedup']:.2f}x" if t.get("tables_speedup") is not None else ""
             lines.append(f"| {t['target']} | {t['ours_us']:.3g} | {t['peer_us']:.3g} | "
-                         f"{t['speedup']:.2f}x | {t['need']:g}x | {t['status']} |")
+                         f"{t['speedup']:.2f}x | {t.get('repeats', '')} | {tables} | {t['need']:g}x | {t['status']} |")
+    per = {(r["robot"], r["quantity"], r["system"], r["batch"]): r["per_config_s"] for r in report["results"]}
+    for label, robot, quantity, batch, peer, need in TARGETS:
+        floor, peer_t = per.get((robot, quantity, FLOOR, batch)), per.get((robot, quantity, peer, batch))
+        if floor and peer_t and quantity == "fk" and "pytorch" in peer:
+            lines += ["", f"What bounds FK at batch {batch:g} on {robot}: writing the result alone "
+                      f"({FLOOR}: no kinematics) takes {floor * 1e6:.3g} us/config in the tables, so no FK that "
+                      f"returns this array can be more than {peer_t / floor:.0f}x faster than {peer} "
+                      f"({peer_t * 1e6:.3g} us/config) on this machine in this run."]
     mem = report["memory"]
     lines += ["", f"Memory: {mem['case']} (limit {mem['limit_bytes']} bytes): {mem['result']}", "",
               "Peak resident memory after each robot: " + ", ".join(
