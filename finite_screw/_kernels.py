@@ -848,6 +848,28 @@ def check_output_bytes(what: str, batch: tuple, inner: tuple) -> None:
         )
 
 
+def check_out(out, shape: tuple, q) -> np.ndarray:
+    """``out`` if it can take a result of ``shape`` (a writeable C-contiguous
+    float64 array of exactly that shape, not overlapping ``q``), else
+    InvalidInputError naming what is wrong."""
+    if not isinstance(out, np.ndarray):
+        raise InvalidInputError(f"out: expected a numpy array of shape {shape} float64, got {type(out).__name__}")
+    problems = []
+    if out.shape != shape:
+        problems.append(f"shape {out.shape}, expected {shape}")
+    if out.dtype != np.float64:
+        problems.append(f"dtype {out.dtype}, expected float64")
+    if not out.flags.c_contiguous:
+        problems.append("not C-contiguous")
+    if not out.flags.writeable:
+        problems.append("read-only")
+    if not problems and isinstance(q, np.ndarray) and np.may_share_memory(out, q):
+        problems.append("it overlaps q")
+    if problems:
+        raise InvalidInputError("out: " + "; ".join(problems))
+    return out
+
+
 def frame_list(robot, frames) -> list[int]:
     """Frame indices of ``frames`` (None: all, in ``frame_names`` order)."""
     if frames is None:
@@ -857,22 +879,24 @@ def frame_list(robot, frames) -> list[int]:
     return [robot.frame_index(f) for f in frames]
 
 
-def in_chunks(fn, q: np.ndarray, inner: tuple, what: str, robot, *args) -> np.ndarray:
+def in_chunks(fn, q: np.ndarray, inner: tuple, what: str, robot, *args, out=None) -> np.ndarray:
     """``fn(robot, q, *args)`` over the leading axes of ``q (..., nq)``, a
-    chunk of configurations at a time, into one ``(..., *inner)`` result:
-    bounds the numpy path's temporaries (several times the result) to
-    about ``NUMPY_CHUNK_BYTES`` of result per chunk."""
+    chunk of configurations at a time, into one ``(..., *inner)`` result
+    (``out`` when given, checked by ``check_out``): bounds the numpy path's
+    temporaries (several times the result) to about ``NUMPY_CHUNK_BYTES``
+    of result per chunk."""
     batch = q.shape[:-1]
-    check_output_bytes(what, batch, inner)
+    if out is None:
+        check_output_bytes(what, batch, inner)
     B = math.prod(batch)
     chunk = max(1, NUMPY_CHUNK_BYTES // (8 * max(1, math.prod(inner))))
-    if B <= chunk:
+    if B <= chunk and out is None:
         return fn(robot, q, *args)
     Q = q.reshape(B, q.shape[-1])
-    out = np.empty((B,) + inner)
+    result = np.empty((B,) + inner) if out is None else out.reshape((B,) + inner)
     for start in range(0, B, chunk):
-        out[start:start + chunk] = fn(robot, Q[start:start + chunk], *args)
-    return out.reshape(batch + inner)
+        result[start:start + chunk] = fn(robot, Q[start:start + chunk], *args)
+    return result.reshape(batch + inner) if out is None else out
 
 
 # ---------------------------------------------------------------------- choosing and binding
@@ -959,17 +983,17 @@ class Compiled:
         shape_q, shape_out, ndarray, float64_, empty = self._q_shape_one, self._fk_shape_one, np.ndarray, _FLOAT64, np.empty
         general = self._forward_kinematics
 
-        def forward_kinematics(q, frames=None):
-            if frames is None and type(q) is ndarray and q.dtype is float64_ and q.shape == shape_q:
+        def forward_kinematics(q, frames=None, out=None):
+            if out is None and frames is None and type(q) is ndarray and q.dtype is float64_ and q.shape == shape_q:
                 out = empty(shape_out)
                 if kernel(q, model, out):
                     raise_(q)
                 return out
-            return general(q, frames)
+            return general(q, frames, out)
 
         return forward_kinematics
 
-    def _forward_kinematics(self, q, frames) -> np.ndarray:
+    def _forward_kinematics(self, q, frames, out=None) -> np.ndarray:
         """``Robot.forward_kinematics`` on the kernels, any batch."""
         if frames is None:
             plan, K, index = self.plan_all, self._fk_shape_one[0], None
@@ -977,14 +1001,25 @@ class Compiled:
             plan, K, index = self._plan_for(frames)
         q = self._as_q(q)
         batch = q.shape[:-1]
-        check_output_bytes("forward_kinematics", batch, (K if index is None else len(index), 4, 4))
+        inner = (K if index is None else len(index), 4, 4)
+        if out is None:
+            check_output_bytes("forward_kinematics", batch, inner)
+        else:
+            check_out(out, batch + inner, q)
         Q = self._rows(q)
-        out = np.empty((Q.shape[0], K, 4, 4))
-        if self._fk_batch(Q, plan, self.P, out):
+        B = Q.shape[0]
+        direct = out is not None and index is None  # the kernel writes into the caller's array
+        result = out.reshape((B, K, 4, 4)) if direct else np.empty((B, K, 4, 4))
+        if self._fk_batch(Q, plan, self.P, result):
             self._raise(q)
+        if direct:
+            return out
         if index is not None:
-            out = out[:, index]
-        return out.reshape(batch + out.shape[1:])
+            result = result[:, index]
+        if out is not None:
+            out[...] = result.reshape(out.shape)
+            return out
+        return result.reshape(batch + result.shape[1:])
 
     def _plan_for(self, frames):
         """``(plan, K, index)`` for a frame subset: a repeated frame is evaluated
@@ -1006,7 +1041,7 @@ class Compiled:
 
     # ------------------------------------------------------------------ Jacobian
 
-    def jacobian(self, q, frame, reference: str) -> np.ndarray:
+    def jacobian(self, q, frame, reference: str, out=None) -> np.ndarray:
         """``Robot.jacobian`` on the kernels."""
         key = (frame, reference)
         try:
@@ -1021,19 +1056,22 @@ class Compiled:
             hit = (make_plan(self.robot, [f]), _REF_CODE[reference])
             self._jacobian_plans[key] = hit
         plan, ref = hit
-        if type(q) is np.ndarray and q.dtype is _FLOAT64 and q.shape == self._q_shape_one:
+        if out is None and type(q) is np.ndarray and q.dtype is _FLOAT64 and q.shape == self._q_shape_one:
             out = np.empty((6, self.nv))  # one configuration: the lean path
             if self._jacobian_one(q, plan, self.P, ref, out):
                 self._raise(q)
             return out
         q = self._as_q(q)
         batch = q.shape[:-1]
-        check_output_bytes("jacobian", batch, (6, self.nv))
+        if out is None:
+            check_output_bytes("jacobian", batch, (6, self.nv))
+        else:
+            check_out(out, batch + (6, self.nv), q)
         Q = self._rows(q)
-        out = np.empty((Q.shape[0], 6, self.nv))
-        if self._jacobian_batch(Q, plan, self.P, ref, out):
+        result = np.empty((Q.shape[0], 6, self.nv)) if out is None else out.reshape((Q.shape[0], 6, self.nv))
+        if self._jacobian_batch(Q, plan, self.P, ref, result):
             self._raise(q)
-        return out.reshape(batch + (6, self.nv))
+        return result.reshape(batch + (6, self.nv)) if out is None else out
 
     # ------------------------------------------------------------------ input
 

@@ -293,7 +293,7 @@ class Robot:
         ``(..., F)``: ``T_world_frame = T(S_f) @ M_frame``."""
         return FiniteScrew(self._chain_h(self.check_q(q)))
 
-    def forward_kinematics(self, q, frames=None, *, backend: str = "auto") -> np.ndarray:
+    def forward_kinematics(self, q, frames=None, *, backend: str = "auto", out=None) -> np.ndarray:
         """Poses ``T_world_frame`` of every frame, ``(..., F, 4, 4)``, frames in
         ``frame_names`` order: ``T(S_chain) @ M`` per frame (THEORY.md (d)).
 
@@ -306,6 +306,12 @@ class Robot:
         (default 4 GiB) raises InvalidInputError naming the bytes it needs:
         ask for fewer ``frames``, or stream the batch with
         ``finite_screw.iter_chunks(robot.forward_kinematics, q)``.
+
+        ``out``: a writeable C-contiguous float64 array of the result's shape
+        to write into (and return), as numpy's ``out=``; the memory limit
+        does not apply to it. Reusing one array across calls saves the
+        allocation and, for results of tens of MB and more, the operating
+        system's zeroing of fresh pages (the larger part of FK's time there).
         """
         # The kernels' FK, cached on the robot by the first call of this
         # backend and read here directly: the lean path (~1 us) of one configuration.
@@ -314,14 +320,16 @@ class Robot:
         except AttributeError:  # not bound yet, or "auto" picked numpy
             fk = None
         if fk is not None:
-            return fk(q, frames)
+            return fk(q, frames, out)
         fast = self._fast_kernels(backend)
         if fast is not None:
-            return fast.forward_kinematics(q, frames)
+            return fast.forward_kinematics(q, frames, out)
         from . import _kernels
 
         q = self.check_q(q)
         idx = _kernels.frame_list(self, frames)
+        if out is not None:
+            _kernels.check_out(out, q.shape[:-1] + (len(idx), 4, 4), q)
 
         def poses(robot, q_chunk, idx):  # no closure: keeps the lean path above lean
             T = FiniteScrew(robot._chain_h(q_chunk)).as_matrix() @ robot.link_M
@@ -329,7 +337,7 @@ class Robot:
 
         # One chunk of configurations at a time: bounds the temporaries.
         return _kernels.in_chunks(poses, q, (len(idx), 4, 4), "forward_kinematics", self,
-                                  None if frames is None else idx)
+                                  None if frames is None else idx, out=out)
 
     def joint_screws(self, q) -> np.ndarray:
         """Each velocity's instantaneous screw at q, ``(..., nv, 6)`` in ``(w; v)``
@@ -338,7 +346,8 @@ class Robot:
         q = self.check_q(q)
         return self._joint_screws(q, self._chain_h(q))
 
-    def jacobian(self, q, frame: str | int, reference: str = "world", *, backend: str = "auto") -> np.ndarray:
+    def jacobian(self, q, frame: str | int, reference: str = "world", *, backend: str = "auto",
+                 out=None) -> np.ndarray:
         """The frame Jacobian, ``(..., 6, nv)``, rows ``(v; w)`` as in Pinocchio.
 
         ``reference``: ``'world'`` (spatial twist, Pinocchio WORLD),
@@ -346,16 +355,18 @@ class Robot:
         ``'local_world_aligned'`` (the frame origin's velocity and the angular
         velocity in world axes, LOCAL_WORLD_ALIGNED; what pytorch-kinematics
         returns). Columns of joints not between the frame and the root are 0.
-        ``backend`` and the memory limit: as in ``forward_kinematics``.
+        ``backend``, the memory limit and ``out``: as in ``forward_kinematics``.
         """
         fast = self._fast_kernels(backend)
         if fast is not None:
-            return fast.jacobian(q, frame, reference)
+            return fast.jacobian(q, frame, reference, out)
         from . import _kernels
 
         f = self.frame_index(frame)
         _check_reference(reference)
         q = self.check_q(q)
+        if out is not None:
+            _kernels.check_out(out, q.shape[:-1] + (6, self.nv), q)
 
         def jacobian(robot, q_chunk, f, reference):
             h = robot._chain_h(q_chunk)
@@ -363,7 +374,7 @@ class Robot:
             T = FiniteScrew(h[..., f, :]).as_matrix() @ robot.link_M[f]
             return _express(J_s, T, reference)
 
-        return _kernels.in_chunks(jacobian, q, (6, self.nv), "jacobian", self, f, reference)
+        return _kernels.in_chunks(jacobian, q, (6, self.nv), "jacobian", self, f, reference, out=out)
 
     def _fast_kernels(self, backend: str):
         """The compiled kernels bound to this robot when ``backend`` picks

@@ -509,6 +509,93 @@ def test_memory_limit_names_the_bytes(monkeypatch, backend):
     assert str(big.shape[0] * 6 * robot.nv * 8) in message and "iter_chunks" in message
 
 
+# --------------------------------------------------------------------------
+# out=: writing into the caller's array
+# --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("shape", [(), (1,), (3, 1, 2), (BIG,)])
+def test_out_receives_the_result(backend, shape):
+    """``out=`` returns ``out`` itself holding what the call without it
+    returns, for FK (all frames, and a subset with a repeat) and every
+    Jacobian reference; the numpy path is the reference (1e-13)."""
+    if backend == "numba" and not _kernels.AVAILABLE:
+        pytest.skip("numba is not installed")
+    robot, tree, _, _ = load("tree_all_types")
+    Q = configurations(robot, tree, max(1, math.prod(shape)), "uniform").reshape(shape + (robot.nq,))
+    F, frame = len(robot.frame_names), robot.frame_names[-1]
+    out = np.full(shape + (F, 4, 4), np.nan)
+    assert robot.forward_kinematics(Q, backend=backend, out=out) is out
+    assert np.abs(out - numpy_fk(robot, Q)).max() <= TOL
+    subset = [frame, 0, frame]
+    out = np.full(shape + (3, 4, 4), np.nan)
+    assert robot.forward_kinematics(Q, frames=subset, backend=backend, out=out) is out
+    assert np.abs(out - robot.forward_kinematics(Q, frames=subset, backend="numpy")).max() <= TOL
+    for reference in REFERENCES:
+        out = np.full(shape + (6, robot.nv), np.nan)
+        assert robot.jacobian(Q, frame, reference, backend=backend, out=out) is out
+        assert np.abs(out - robot.jacobian(Q, frame, reference, backend="numpy")).max() <= TOL
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_out_reused_across_calls(backend):
+    """One array reused: each call overwrites it completely (no stale values)."""
+    if backend == "numba" and not _kernels.AVAILABLE:
+        pytest.skip("numba is not installed")
+    robot, tree, _, _ = load("panda")
+    out = np.empty((BIG, len(robot.frame_names), 4, 4))
+    for seed in range(3):
+        Q = configurations(robot, tree, BIG, "uniform", seed=seed)
+        robot.forward_kinematics(Q, backend=backend, out=out)
+        assert np.abs(out - numpy_fk(robot, Q)).max() <= TOL
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_bad_out_is_refused_by_name(backend):
+    if backend == "numba" and not _kernels.AVAILABLE:
+        pytest.skip("numba is not installed")
+    robot = _fresh_panda()
+    F, q = len(robot.frame_names), np.zeros((4, robot.nq))
+    good = (4, F, 4, 4)
+    read_only = np.empty(good)
+    read_only.flags.writeable = False
+    bad = {
+        "shape (4, 1, 4, 4), expected": np.empty((4, 1, 4, 4)),
+        "dtype float32": np.empty(good, dtype=np.float32),
+        "not C-contiguous": np.empty((F, 4, 4, 4)).transpose(1, 0, 2, 3),
+        "read-only": read_only,
+        "expected a numpy array": np.empty(good).tolist(),
+    }
+    for what, out in bad.items():
+        message = _error(lambda: robot.forward_kinematics(q, backend=backend, out=out))
+        assert message.startswith("out:") and what in message, message
+    message = _error(lambda: robot.jacobian(q, "panda_hand", backend=backend, out=np.empty((4, 6, robot.nv + 1))))
+    assert message.startswith("out:") and "shape" in message
+    # Overlapping the input would overwrite q while it is read.
+    buf = np.zeros(4 * F * 16 + 4 * robot.nq)
+    q_view = buf[:4 * robot.nq].reshape(4, robot.nq)
+    out_view = buf[4 * robot.nq:].reshape(good)
+    assert robot.forward_kinematics(q_view, backend=backend, out=out_view) is out_view  # disjoint: fine
+    out_over = buf[:4 * F * 16].reshape(good)
+    assert "overlaps q" in _error(lambda: robot.forward_kinematics(q_view, backend=backend, out=out_over))
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_out_is_not_held_to_the_memory_limit(monkeypatch, backend):
+    """The limit guards allocations of ours; ``out`` is the caller's."""
+    if backend == "numba" and not _kernels.AVAILABLE:
+        pytest.skip("numba is not installed")
+    robot = _fresh_panda()
+    F = len(robot.frame_names)
+    monkeypatch.setenv(_kernels.MAX_BYTES_ENV, str(2**20))
+    q = np.zeros((2 * 2**20 // (F * 128), robot.nq))
+    _error(lambda: robot.forward_kinematics(q, backend=backend))
+    out = np.empty((q.shape[0], F, 4, 4))
+    assert robot.forward_kinematics(q, backend=backend, out=out) is out
+    assert np.abs(out - numpy_fk(robot, q[:1])).max() <= TOL
+
+
 def test_default_memory_limit_refuses_a_million_configurations_of_a_big_tree(monkeypatch):
     monkeypatch.delenv(_kernels.MAX_BYTES_ENV, raising=False)
     robot, _, _, _ = load("random_tree")

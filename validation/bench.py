@@ -25,6 +25,8 @@ same seeded configurations for every system, after a warm-up call):
   plus copying every link frame's pose into a ``(B, F, 4, 4)`` array.
 - ``pytorch-kinematics``: ``chain.forward_kinematics(th)`` on a float64 CPU
   tensor, all frames (its dict of transforms, not stacked: in its favour).
+- ``finite-screw (numba, out=)``: the same with ``out=`` one ``(B, F, 4, 4)``
+  array allocated once and reused (not at ``B = 1``).
 - ``write floor (np.empty + fill)``: no kinematics, only allocating the
   ``(B, F, 4, 4)`` float64 result and writing it (numpy's memset): the
   memory traffic every FK that returns this array pays, a floor for ours.
@@ -98,6 +100,8 @@ OURS = "finite-screw (numba)"
 #: Not a kinematics system: ``np.empty((B, F, 4, 4)).fill(1.0)`` (memset),
 #: what writing the FK result alone costs on this machine.
 FLOOR = "write floor (np.empty + fill)"
+#: Ours with ``out=``: one result array reused across calls (no allocation).
+OURS_OUT = "finite-screw (numba, out=)"
 
 #: Issue #5's targets: (label, robot, quantity, batch, peer, minimum speed-up of ours).
 TARGETS = (
@@ -238,8 +242,17 @@ class _Systems:
                 return (lambda: robot.jacobian(Qb, ee, REFERENCE, backend=backend)), n
             return make
 
+        F = len(robot.frame_names)
+
+        def fk_out(B):  # one result array, allocated once and reused by every call
+            if B == 1:
+                return None  # the lean path of one configuration allocates its (F, 4, 4)
+            Qb, out = np.ascontiguousarray(Q[:B]), np.empty((B, F, 4, 4))
+            return (lambda: robot.forward_kinematics(Qb, backend="numba", out=out)), B
+
         if _kernels.AVAILABLE:
             self.makers[(OURS, "fk")] = fk("numba")
+            self.makers[(OURS_OUT, "fk")] = fk_out
             self.makers[(OURS, "jacobian")] = jac("numba")
         else:
             self.notes.append("numba is not installed: no finite-screw (numba) timings")
@@ -405,7 +418,10 @@ def run(robots=DEFAULT_ROBOTS, batches=DEFAULT_BATCHES, quantities=QUANTITIES, s
                 if qty != quantity:
                     continue
                 for B in batches:
-                    call, n = make(B)
+                    made = make(B)
+                    if made is None:  # not timed at this batch size
+                        continue
+                    call, n = made
                     key = (name, system, quantity, n, B == 1)
                     try:
                         t = memo[key] if key in memo else _time(call, n)
