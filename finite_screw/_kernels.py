@@ -41,8 +41,10 @@ more are split over numba's threads (``numba.set_num_threads`` /
 ``NUMBA_NUM_THREADS``). One configuration takes a lean path (``_fk_one``,
 ``_jacobian_one``): scalar code in registers, one allocation and one call,
 without numba's type dispatch. What bounds FK at large batches is writing
-the ``(B, F, 4, 4)`` result (1.7 KB per panda configuration): it runs near
-the memory bandwidth.
+the ``(B, F, 4, 4)`` result (1.7 KB per panda configuration), near the
+memory bandwidth: a result of ``STREAM_MIN_BYTES`` or more is written with
+streaming stores (``_stream_store``), which skip reading each cache line
+before overwriting it.
 
 Layout. A Robot is packed once (``pack``) into
 
@@ -75,7 +77,10 @@ from .screw import FiniteScrew
 
 try:  # numba is the optional extra 'fast'
     import numba
+    from llvmlite import ir
     from numba import float64, int64, prange
+    from numba.core import cgutils
+    from numba.extending import intrinsic
 except ImportError:  # pragma: no cover - depends on the install
     numba = None
     prange = range
@@ -87,6 +92,7 @@ __all__ = [
     "MAX_BYTES_ENV",
     "DEFAULT_MAX_BYTES",
     "PARALLEL_MIN_BATCH",
+    "STREAM_MIN_BYTES",
     "max_output_bytes",
     "iter_chunks",
 ]
@@ -118,8 +124,13 @@ _LINK, _PARENT, _KIND, _QI, _VI, _SLOT, _ROW = 0, 1, 2, 3, 4, 5, 6
 _OK, _NONFINITE, _ZERO_QUATERNION = 0, 1, 2
 # Jacobian references, in robot.REFERENCES order.
 _REF_CODE = {"world": 0, "local": 1, "local_world_aligned": 2}
+#: FK results of at least this many bytes are written with streaming
+#: (non-temporal) stores: larger than the two cores' L2 caches, the result
+#: leaves the caches anyway, and a streaming store does not first read the
+#: line it overwrites (half the memory traffic). Smaller ones stay in cache.
+STREAM_MIN_BYTES = 4 * 2**20
 #: Configurations evaluated together (one SIMD block).
-LANES = 16
+LANES = 32
 # Configurations per parallel work item (each allocates its own scratch).
 _CHUNK = 256
 # Rows of a block's scratch S: cos, 2 sin, a joint value (3), the frame's pose (12), a Jacobian column (6).
@@ -166,6 +177,33 @@ def _kernel(signature, parallel=False):
             return fn
         return numba.njit(signature, cache=True, fastmath=_FASTMATH, error_model="numpy", parallel=parallel)(fn)
     return wrap
+
+
+if AVAILABLE:
+    @intrinsic
+    def _stream_store(typingctx, flat, index, value):
+        """``flat[index] = value`` (a C-contiguous float64 array, no bounds
+        check) as a non-temporal store (LLVM ``!nontemporal``: MOVNTI on
+        x86-64, as a 64-bit integer, the width SSE2 streams from a register)."""
+        def codegen(context, builder, sig, args):
+            ary = context.make_array(sig.args[0])(context, builder, args[0])
+            ptr = cgutils.get_item_pointer(context, builder, sig.args[0], ary, [args[1]])
+            i64 = ir.IntType(64)
+            store = builder.store(builder.bitcast(args[2], i64), builder.bitcast(ptr, i64.as_pointer()))
+            store.set_metadata("nontemporal", builder.module.add_metadata([ir.IntType(32)(1)]))
+            return context.get_dummy_value()
+        return numba.types.void(flat, index, value), codegen
+
+    @intrinsic
+    def _store_fence(typingctx):
+        """A full fence: streaming stores are weakly ordered, so each kernel
+        range ends with one before its thread reports done (MFENCE on x86)."""
+        def codegen(context, builder, sig, args):
+            builder.fence("seq_cst")
+            return context.get_dummy_value()
+        return numba.types.void(), codegen
+else:  # pragma: no cover
+    _stream_store = _store_fence = None
 
 
 # ---------------------------------------------------------------------- sin and cos
@@ -506,10 +544,10 @@ def _chain_block(Q, b0, nb, plan, P, H, S, Qt):
 
 if AVAILABLE:
     _Q, _PLAN, _PARAMS = float64[:, ::1], int64[:, ::1], float64[:, ::1]
-    _SIG_FK_RANGE = int64(_Q, int64, int64, _PLAN, _PARAMS, float64[:, :, :, ::1])
+    _SIG_FK_RANGE = int64(_Q, int64, int64, _PLAN, _PARAMS, float64[:, :, :, ::1], int64)
     _SIG_JAC_RANGE = int64(_Q, int64, int64, _PLAN, _PARAMS, int64, float64[:, :, ::1])
     _SIG_FK_ONE = int64(float64[:], _PARAMS, float64[:, :, ::1])  # q: any stride
-    _SIG_FK = int64(_Q, _PLAN, _PARAMS, float64[:, :, :, ::1])
+    _SIG_FK = int64(_Q, _PLAN, _PARAMS, float64[:, :, :, ::1], int64)
     _SIG_JAC = int64(_Q, _PLAN, _PARAMS, int64, float64[:, :, ::1])
     _SIG_JAC_ONE = int64(float64[:], _PLAN, _PARAMS, int64, float64[:, ::1])
 else:  # pragma: no cover
@@ -525,9 +563,41 @@ def _scratch_h(F):
     return H
 
 
+@_jit
+def _write_rows(flat, T, b0, nb, K):
+    """A block's poses (lane-last in ``T``) into ``out``'s rows, each
+    configuration's ``K`` 4x4 matrices in memory order."""
+    for b in range(nb):
+        o = (b0 + b) * K * 16
+        for slot in range(K):
+            t = slot * 12 * LANES + b
+            for e in range(12):
+                flat[o + e] = T[t + e * LANES]
+            flat[o + 12], flat[o + 13], flat[o + 14], flat[o + 15] = 0.0, 0.0, 0.0, 1.0
+            o += 16
+
+
+@_jit
+def _write_rows_streaming(flat, T, b0, nb, K):
+    """``_write_rows`` with streaming stores (whole cache lines: each
+    configuration's rows are 16 K contiguous doubles)."""
+    for b in range(nb):
+        o = (b0 + b) * K * 16
+        for slot in range(K):
+            t = slot * 12 * LANES + b
+            for e in range(12):
+                _stream_store(flat, o + e, T[t + e * LANES])
+            _stream_store(flat, o + 12, 0.0)
+            _stream_store(flat, o + 13, 0.0)
+            _stream_store(flat, o + 14, 0.0)
+            _stream_store(flat, o + 15, 1.0)
+            o += 16
+
+
 @_jit_block(signature=_SIG_FK_RANGE)
-def _fk_range(Q, start, stop, plan, P, out):
-    """FK of configurations ``start .. stop-1`` into ``out (B, K, 4, 4)``; a status code."""
+def _fk_range(Q, start, stop, plan, P, out, stream):
+    """FK of configurations ``start .. stop-1`` into ``out (B, K, 4, 4)``,
+    with streaming stores if ``stream`` (``STREAM_MIN_BYTES``); a status code."""
     H = _scratch_h(P.shape[0])
     S = np.empty(_NS * LANES)
     Qt = np.zeros(Q.shape[1] * LANES)  # lanes past a short last block stay finite
@@ -554,14 +624,12 @@ def _fk_range(Q, start, stop, plan, P, out):
                 R, p = _pose(_lane(Hi, b))
                 Rf, pf = _times_M(R, p, M)
                 _set_pose(Ts, 0, b, Rf, pf)
-        for b in range(nb):  # then each configuration's rows, in memory order
-            o = (b0 + b) * K * 16
-            for slot in range(K):
-                t = slot * 12 * LANES + b
-                for e in range(12):
-                    flat[o + e] = T[t + e * LANES]
-                flat[o + 12], flat[o + 13], flat[o + 14], flat[o + 15] = 0.0, 0.0, 0.0, 1.0
-                o += 16
+        if stream:
+            _write_rows_streaming(flat, T, b0, nb, K)
+        else:
+            _write_rows(flat, T, b0, nb, K)
+    if stream:
+        _store_fence()
     return status
 
 
@@ -734,14 +802,14 @@ def _jacobian_one(q, plan, P, ref, out):
 
 
 @_kernel(_SIG_FK, parallel=True)
-def _fk_batch(Q, plan, P, out):
+def _fk_batch(Q, plan, P, out, stream):
     """``Q (B, nq)`` -> ``out (B, K, 4, 4)``; returns a status code (0: fine)."""
     B = Q.shape[0]
     if B < PARALLEL_MIN_BATCH:
-        return _fk_range(Q, 0, B, plan, P, out)
+        return _fk_range(Q, 0, B, plan, P, out, stream)
     status = 0
     for c in prange((B + _CHUNK - 1) // _CHUNK):
-        status += _fk_range(Q, c * _CHUNK, min(B, (c + 1) * _CHUNK), plan, P, out)
+        status += _fk_range(Q, c * _CHUNK, min(B, (c + 1) * _CHUNK), plan, P, out, stream)
     return status
 
 
@@ -1010,7 +1078,7 @@ class Compiled:
         B = Q.shape[0]
         direct = out is not None and index is None  # the kernel writes into the caller's array
         result = out.reshape((B, K, 4, 4)) if direct else np.empty((B, K, 4, 4))
-        if self._fk_batch(Q, plan, self.P, result):
+        if self._fk_batch(Q, plan, self.P, result, int(result.nbytes >= STREAM_MIN_BYTES)):
             self._raise(q)
         if direct:
             return out

@@ -206,7 +206,8 @@ def test_batch_shapes(shape):
 
 
 @needs_numba
-@pytest.mark.parametrize("B", [1, 2, 15, 16, 17, _kernels.PARALLEL_MIN_BATCH - 1, _kernels.PARALLEL_MIN_BATCH,
+@pytest.mark.parametrize("B", [1, 2, _kernels.LANES - 1, _kernels.LANES, _kernels.LANES + 1,
+                               _kernels.PARALLEL_MIN_BATCH - 1, _kernels.PARALLEL_MIN_BATCH,
                                _kernels.LANES * 3 + 1, 300])
 def test_every_batch_size_and_block_boundary(B):
     """Serial and threaded branches, full and short blocks, and the lean path
@@ -507,6 +508,31 @@ def test_memory_limit_names_the_bytes(monkeypatch, backend):
     big = np.broadcast_to(neutral_q(robot), (2 * (4 * 2**20) // (6 * robot.nv * 8), robot.nq))
     message = _error(lambda: robot.jacobian(big, "panda_hand", backend=backend))
     assert str(big.shape[0] * 6 * robot.nv * 8) in message and "iter_chunks" in message
+
+
+@needs_numba
+@pytest.mark.parametrize("case", DEFAULT_CASES)
+def test_streaming_stores_write_the_same_result(monkeypatch, case):
+    """Results of ``STREAM_MIN_BYTES`` or more take the streaming writer;
+    forced on every size here (threaded and short last blocks, a frame
+    subset, one configuration), it writes what the numpy path computes."""
+    monkeypatch.setattr(_kernels, "STREAM_MIN_BYTES", 0)
+    robot, tree, _, _ = load(case)
+    Q = configurations(robot, tree, BIG, "special")
+    ref = numpy_fk(robot, Q)
+    assert np.abs(robot.forward_kinematics(Q, backend="numba") - ref).max() <= TOL
+    subset = some_frames(robot, 3)
+    T = robot.forward_kinematics(Q[:5], frames=subset, backend="numba")
+    assert np.abs(T - robot.forward_kinematics(Q[:5], frames=subset, backend="numpy")).max() <= TOL
+
+
+@needs_numba
+def test_a_large_result_streams():
+    """A panda batch above ``STREAM_MIN_BYTES`` (the default threshold)."""
+    robot, tree, _, _ = load("panda")
+    B = _kernels.STREAM_MIN_BYTES // (len(robot.frame_names) * 128) + 37
+    Q = configurations(robot, tree, B, "uniform")
+    assert np.abs(robot.forward_kinematics(Q, backend="numba") - numpy_fk(robot, Q)).max() <= TOL
 
 
 # --------------------------------------------------------------------------
