@@ -122,8 +122,15 @@ def _benchmark(data: dict) -> list[str]:
             continue
         lines.append(f"| {t['target']} | {t['ours_us']:.3g} | {t['peer_us']:.3g} | "
                      f"{t['speedup']:.2f}x | {t['need']:g}x | {t['status']} |")
-    # Speed-ups over pytorch-kinematics at batch 1000 (issue #6's point).
     per = {(r["robot"], r["quantity"], r["system"], r["batch"]): r["per_config_s"] for r in data["results"]}
+    floor = per.get(("panda", "fk", "write floor (np.empty + fill)", 10000))
+    pk = per.get(("panda", "fk", "pytorch-kinematics", 10000))
+    if floor and pk:
+        lines += ["", f"What bounds FK at batch 1e4: writing the `(B, 13, 4, 4)` float64 result alone (numpy's "
+                  f"memset, no kinematics) takes {floor * 1e6:.3g} us/config in the same run, so no FK returning "
+                  f"it can be more than {pk / floor:.0f}x faster than pytorch-kinematics ({pk * 1e6:.3g} us/config) "
+                  "on this machine."]
+    # Speed-ups over pytorch-kinematics at batch 1000 (issue #6's point).
     rows = []
     for robot in data.get("robots", []):
         for quantity in data.get("quantities", []):
