@@ -9,8 +9,9 @@ the parser loads. Independent references on top: the 4x4 product of URDF
 origins and Rodrigues' formula (``robot_utils.reference_fk``), central
 differences of FK for the Jacobian, and libm for the polynomial sine/cosine.
 The input checks, the backend choice, the memory limit, the chunked
-streaming and pickling are tested on the fast path too, and the benchmark
-once as a smoke run. No timing is asserted here (``validation/bench.py``
+streaming, ``out=``, the streaming-store writer of large results, a
+400-joint chain (no renormalising along the chain) and pickling are tested
+on the fast path too, and the benchmark once as a smoke run. No timing is asserted here (``validation/bench.py``
 measures it). Runtime: ~7 s with numba's on-disk cache warm (the first run
 after a change to _kernels.py compiles the kernels once, ~18 s); the sweep
 (``-m sweep``, 136 cases) ~20 s.
