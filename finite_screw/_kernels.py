@@ -44,7 +44,7 @@ without numba's type dispatch. What bounds FK at large batches is writing
 the ``(B, F, 4, 4)`` result (1.7 KB per panda configuration), near the
 memory bandwidth: a result of ``STREAM_MIN_BYTES`` or more is written with
 streaming stores (``_stream_store``), which skip reading each cache line
-before overwriting it.
+before overwriting it (not into fresh pages: ``FRESH_PAGES_BYTES``).
 
 Layout. A Robot is packed once (``pack``) into
 
@@ -93,6 +93,7 @@ __all__ = [
     "DEFAULT_MAX_BYTES",
     "PARALLEL_MIN_BATCH",
     "STREAM_MIN_BYTES",
+    "FRESH_PAGES_BYTES",
     "max_output_bytes",
     "iter_chunks",
 ]
@@ -125,10 +126,18 @@ _OK, _NONFINITE, _ZERO_QUATERNION = 0, 1, 2
 # Jacobian references, in robot.REFERENCES order.
 _REF_CODE = {"world": 0, "local": 1, "local_world_aligned": 2}
 #: FK results of at least this many bytes are written with streaming
-#: (non-temporal) stores: larger than the two cores' L2 caches, the result
-#: leaves the caches anyway, and a streaming store does not first read the
-#: line it overwrites (half the memory traffic). Smaller ones stay in cache.
-STREAM_MIN_BYTES = 4 * 2**20
+#: (non-temporal) stores: a result this large leaves the caches anyway, and a
+#: streaming store does not first read the line it overwrites (half the
+#: memory traffic). Below it, ordinary stores win: the result stays in cache
+#: (``finite-screw bench``'s "plain stores" row; the two cross near 8 MB).
+STREAM_MIN_BYTES = 8 * 2**20
+#: ... except into an array of ours larger than this: glibc serves such
+#: allocations as fresh pages (above its largest mmap threshold, 32 MiB on
+#: 64-bit, mallopt(3)), which the kernel zeroes as they are first touched,
+#: just before the store: still in cache, where ordinary stores are cheaper.
+#: A caller's ``out=`` array has no such pages and streams at any size above
+#: ``STREAM_MIN_BYTES``.
+FRESH_PAGES_BYTES = 32 * 2**20
 #: Configurations evaluated together (one SIMD block).
 LANES = 32
 # Configurations per parallel work item (each allocates its own scratch).
@@ -1078,7 +1087,8 @@ class Compiled:
         B = Q.shape[0]
         direct = out is not None and index is None  # the kernel writes into the caller's array
         result = out.reshape((B, K, 4, 4)) if direct else np.empty((B, K, 4, 4))
-        if self._fk_batch(Q, plan, self.P, result, int(result.nbytes >= STREAM_MIN_BYTES)):
+        stream = result.nbytes >= STREAM_MIN_BYTES and (direct or result.nbytes < FRESH_PAGES_BYTES)
+        if self._fk_batch(Q, plan, self.P, result, int(stream)):
             self._raise(q)
         if direct:
             return out

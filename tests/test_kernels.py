@@ -536,6 +536,31 @@ def test_a_large_result_streams():
     assert np.abs(robot.forward_kinematics(Q, backend="numba") - numpy_fk(robot, Q)).max() <= TOL
 
 
+@needs_numba
+def test_which_results_stream(monkeypatch):
+    """The documented choice: streaming stores from ``STREAM_MIN_BYTES`` up,
+    into our own arrays only below ``FRESH_PAGES_BYTES``, into ``out=`` at
+    any size above the minimum. (Speed is the benchmark's business.)"""
+    robot = _fresh_panda()
+    compiled = _kernels.bind(robot, "numba")
+    seen = []
+    kernel = compiled._fk_batch
+
+    def spy(Q, plan, P, out, stream):
+        seen.append(stream)
+        return kernel(Q, plan, P, out, stream)
+
+    monkeypatch.setattr(compiled, "_fk_batch", spy)
+    per = len(robot.frame_names) * 128
+    for nbytes, use_out, expected in [(2**20, False, 0), (_kernels.STREAM_MIN_BYTES, False, 1),
+                                      (_kernels.FRESH_PAGES_BYTES + per, False, 0),
+                                      (_kernels.FRESH_PAGES_BYTES + per, True, 1), (2**20, True, 0)]:
+        q = np.zeros((-(-nbytes // per), robot.nq))
+        out = np.empty((q.shape[0], len(robot.frame_names), 4, 4)) if use_out else None
+        robot.forward_kinematics(q, backend="numba", out=out)
+        assert seen[-1] == expected, (nbytes, use_out)
+
+
 # --------------------------------------------------------------------------
 # out=: writing into the caller's array
 # --------------------------------------------------------------------------

@@ -27,6 +27,10 @@ same seeded configurations for every system, after a warm-up call):
   tensor, all frames (its dict of transforms, not stacked: in its favour).
 - ``finite-screw (numba, out=)``: the same with ``out=`` one ``(B, F, 4, 4)``
   array allocated once and reused (not at ``B = 1``).
+- ``finite-screw (numba, plain stores)``: the same kernel called with
+  ordinary stores at every size, not at ``B = 1``. The default picks
+  streaming stores for results from ``_kernels.STREAM_MIN_BYTES`` (8 MiB) up
+  to ``FRESH_PAGES_BYTES`` (32 MiB), and for an ``out=`` array of 8 MiB or more.
 - ``write floor (np.empty + fill)``: no kinematics, only allocating the
   ``(B, F, 4, 4)`` float64 result and writing it (numpy's memset): the
   memory traffic every FK that returns this array pays, a floor for ours.
@@ -102,6 +106,8 @@ OURS = "finite-screw (numba)"
 FLOOR = "write floor (np.empty + fill)"
 #: Ours with ``out=``: one result array reused across calls (no allocation).
 OURS_OUT = "finite-screw (numba, out=)"
+#: Ours with ordinary stores at every batch size (no streaming stores).
+OURS_PLAIN = "finite-screw (numba, plain stores)"
 
 #: Issue #5's targets: (label, robot, quantity, batch, peer, minimum speed-up of ours).
 TARGETS = (
@@ -250,9 +256,23 @@ class _Systems:
             Qb, out = np.ascontiguousarray(Q[:B]), np.empty((B, F, 4, 4))
             return (lambda: robot.forward_kinematics(Qb, backend="numba", out=out)), B
 
+        def fk_plain(B):  # the kernel with ordinary stores at every size (what STREAM_MIN_BYTES switches)
+            if B == 1:
+                return None
+            compiled = _kernels.bind(robot, "numba")
+            Qb, plan, P = np.ascontiguousarray(Q[:B]), compiled.plan_all, compiled.P
+            kernel = compiled._fk_batch
+
+            def call():
+                out = np.empty((B, F, 4, 4))
+                kernel(Qb, plan, P, out, 0)
+                return out
+            return call, B
+
         if _kernels.AVAILABLE:
             self.makers[(OURS, "fk")] = fk("numba")
             self.makers[(OURS_OUT, "fk")] = fk_out
+            self.makers[(OURS_PLAIN, "fk")] = fk_plain
             self.makers[(OURS, "jacobian")] = jac("numba")
         else:
             self.notes.append("numba is not installed: no finite-screw (numba) timings")
