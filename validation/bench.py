@@ -462,8 +462,9 @@ def run(robots=DEFAULT_ROBOTS, batches=DEFAULT_BATCHES, quantities=QUANTITIES, s
             if (OURS, quantity) not in systems.makers or (peer, quantity) not in systems.makers:
                 continue
             (fa, na), (fb, nb) = systems.makers[(OURS, quantity)](B), systems.makers[(peer, quantity)](B)
-            # A pytorch-kinematics call at B = 1e4 takes ~50 ms: a longer pair for enough repeats.
-            paired[label] = _time_pair(fa, na, fb, nb, seconds=None if "pinocchio" in peer else 8 * POINT_S)
+            # A pytorch-kinematics call at B = 1e4 takes ~50-70 ms: a longer pair
+            # for enough repeats (~40) that one lucky stretch does not set the median.
+            paired[label] = _time_pair(fa, na, fb, nb, seconds=None if "pinocchio" in peer else 24 * POINT_S)
             del fa, fb
         peaks[name] = _peak_rss()
         del systems
