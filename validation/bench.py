@@ -9,7 +9,7 @@ Writes ``benchmark.md``, ``benchmark.json`` and ``benchmark.png`` into
 ``--out``, each atomically (a temporary file, then ``os.replace``).
 
 What is timed, per robot, quantity and batch size ``B`` (float64, CPU, the
-same seeded configurations for every system, after a warm-up call):
+same seeded configurations for every system, after at least 50 ms of warm-up calls):
 
 ``fk``: every link frame's pose.
 
@@ -124,12 +124,26 @@ TARGETS = (
 # Timing
 
 
+#: Each point is warmed up for at least this long before it is timed.
+WARM_S = 0.05
+
+
+def _warm(fn, seconds: float = WARM_S) -> float:
+    """Call ``fn`` for at least ``seconds`` (compilation, caches, the
+    allocator, and the cores' clocks after the Python-only set-up before
+    the first point); returns the time of the last call."""
+    deadline = time.perf_counter() + seconds
+    while True:
+        t0 = time.perf_counter()
+        fn()
+        t1 = time.perf_counter()
+        if t1 >= deadline:
+            return max(t1 - t0, 1e-9)
+
+
 def _time(fn, n_configs: int) -> dict:
     """Median seconds per call of ``fn()``, and per configuration."""
-    fn()  # warm-up (compilation, caches, allocator)
-    t0 = time.perf_counter()
-    fn()
-    once = max(time.perf_counter() - t0, 1e-9)
+    once = _warm(fn)
     inner = max(1, int(2e-3 / once))  # a timed block of at least ~2 ms
     reps = int(min(25, max(3, POINT_S / (once * inner))))
     samples = []
@@ -153,12 +167,7 @@ def _time_pair(a, n_a: int, b, n_b: int, seconds: float | None = None) -> dict:
     allocates hundreds of MB per call at B = 1e4), which no user of one
     library pays, and a block of calls to one system is what the tables
     time too."""
-    calls = []
-    for fn in (a, b):
-        fn()  # warm-up
-        t0 = time.perf_counter()
-        fn()
-        calls.append(max(1, int(2e-3 / max(time.perf_counter() - t0, 1e-9))))
+    calls = [max(1, int(2e-3 / _warm(fn))) for fn in (a, b)]
     per_a, per_b = [], []
     deadline = time.perf_counter() + (4 * POINT_S if seconds is None else seconds)
     while len(per_a) < 5 or (time.perf_counter() < deadline and len(per_a) < 101):
@@ -675,7 +684,7 @@ def markdown(report: dict) -> str:
     lines += ["`*`: timed on the first "
               f"{report['caps']['loop']} (Python loops) or {report['caps']['batch']} (batched peers, the "
               "numpy path) configurations and reported per configuration. Each point: the median of "
-              "repeats of a timed block of >= 2 ms, after a warm-up call. At B=1 ours and the torch "
+              "repeats of a timed block of >= 2 ms, after >= 50 ms of warm-up calls. At B=1 ours and the torch "
               "backend take one `(nq,)` vector per call, in a Python loop over configurations.", ""]
     if report["notes"]:
         lines += ["## Notes", ""] + [f"- {n}" for n in report["notes"]] + [""]
