@@ -589,7 +589,8 @@ def _write_rows(flat, T, b0, nb, K):
 @_jit
 def _write_rows_streaming(flat, T, b0, nb, K):
     """``_write_rows`` with streaming stores (whole cache lines: each
-    configuration's rows are 16 K contiguous doubles)."""
+    configuration's rows are 16 K contiguous doubles). A second loop on
+    purpose: one loop testing a flag per store ran several times slower."""
     for b in range(nb):
         o = (b0 + b) * K * 16
         for slot in range(K):
