@@ -164,8 +164,8 @@ def _time_pair(a, n_a: int, b, n_b: int, seconds: float | None = None) -> dict:
 
     Each timed block follows one untimed call of the same function: the
     other system's block has just evicted its caches (pytorch-kinematics
-    allocates hundreds of MB per call at B = 1e4), which no user of one
-    library pays, and a block of calls to one system is what the tables
+    allocates new tensors for every frame of every call), which no user of
+    one library pays, and a block of calls to one system is what the tables
     time too."""
     calls = [max(1, int(2e-3 / _warm(fn))) for fn in (a, b)]
     per_a, per_b = [], []
@@ -288,10 +288,8 @@ class _Systems:
         self.makers[("finite-screw (numpy)", "fk")] = fk("numpy", BATCH_CAP)
         self.makers[("finite-screw (numpy)", "jacobian")] = jac("numpy", BATCH_CAP)
 
-        shape = (len(robot.frame_names), 4, 4)
-
         def floor(B):  # no kinematics: allocating and writing the (B, F, 4, 4) result alone
-            return (lambda: np.empty((B,) + shape).fill(1.0)), B
+            return (lambda: np.empty((B, F, 4, 4)).fill(1.0)), B
         self.makers[(FLOOR, "fk")] = floor
 
     def _pinocchio(self, path):
