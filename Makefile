@@ -27,14 +27,14 @@ test: $(STAMP)
 # per-robot sweep tests, and the README summary of all of it.
 validate: $(STAMP)
 	$(FS) validate --robots all --configs 1000 --out results
-	$(PY) -m validation.core_residuals --cases 100000 --seed 0 --out results
-	$(PY) -m validation.float32_error --out results
+	$(PY) -m finite_screw.validation.core_residuals --cases 100000 --seed 0 --out results
+	$(PY) -m finite_screw.validation.float32_error --out results
 	$(PY) -m pytest -q -m sweep
-	$(PY) -m validation.summarize
+	$(PY) -m finite_screw.validation.summarize
 
 bench: $(STAMP)
 	$(FS) bench --out results
-	$(PY) -m validation.summarize
+	$(PY) -m finite_screw.validation.summarize
 
 clean:
 	rm -rf $(VENV) build *.egg-info

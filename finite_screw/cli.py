@@ -136,8 +136,8 @@ def _cmd_fk(args) -> int:
 
 def _cmd_validate(args) -> int:
     try:
-        import validation
-        from validation.harness import resolve_robots
+        import finite_screw.validation as validation
+        from finite_screw.validation.harness import resolve_robots
     except ImportError as exc:
         print(f"finite-screw validate: {exc}", file=sys.stderr)
         return 2
@@ -185,7 +185,7 @@ def _cmd_validate(args) -> int:
 
 def _cmd_bench(args) -> int:
     try:
-        from validation import bench
+        from finite_screw.validation import bench
     except ImportError as exc:
         print(f"finite-screw bench: validation.bench is not available ({exc}); "
               "pip install 'finite-screw[validation]'", file=sys.stderr)

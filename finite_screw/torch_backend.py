@@ -780,7 +780,7 @@ def _main(argv=None) -> int:  # pragma: no cover - a thin command line
         print("usage: python -m finite_screw.torch_backend --measure-float32 [--out results] "
               "[--robots all|a,b] [--configs N] [--seed S]", file=sys.stderr)
         return 2
-    from validation.float32_error import main
+    from finite_screw.validation.float32_error import main
 
     return main(argv)
 

@@ -9,7 +9,7 @@ import types
 import pytest
 
 from finite_screw.cli import main
-from validation.report import FILES
+from finite_screw.validation.report import FILES
 
 
 def test_validate_panda_exits_0_and_writes_the_four_files(tmp_path, capsys):
@@ -71,10 +71,10 @@ def test_list_shows_the_registry(capsys):
 
 def test_bench_delegates_to_validation_bench(monkeypatch):
     seen = {}
-    fake = types.ModuleType("validation.bench")
+    fake = types.ModuleType("finite_screw.validation.bench")
     fake.main = lambda args: seen.setdefault("args", args) and 0
-    monkeypatch.setitem(sys.modules, "validation.bench", fake)
-    import validation
+    monkeypatch.setitem(sys.modules, "finite_screw.validation.bench", fake)
+    import finite_screw.validation as validation
 
     monkeypatch.setattr(validation, "bench", fake, raising=False)
     assert main(["bench", "--robots", "panda", "--batch", "1,64", "--quantities", "fk",

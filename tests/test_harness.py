@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from finite_screw import robots
-from validation import compare, harness, sampling
-from validation.adapters import PinocchioAdapter, load_adapter
-from validation.report import FILES, write_atomic, write_report
+from finite_screw.validation import compare, harness, sampling
+from finite_screw.validation.adapters import PinocchioAdapter, load_adapter
+from finite_screw.validation.report import FILES, write_atomic, write_report
 
 PLANAR_2R = str(robots.test_urdf_path("planar_2r"))
 

@@ -694,7 +694,7 @@ def test_iter_chunks_refuses_a_bad_chunk(chunk):
 
 def test_bench_writes_its_reports(tmp_path, monkeypatch):
     pytest.importorskip("matplotlib")
-    from validation import bench
+    from finite_screw.validation import bench
 
     monkeypatch.setattr(bench, "POINT_S", 0.002)  # a smoke run: a few ms per point
     monkeypatch.setattr(bench, "_memory_check", lambda: {"case": "skipped", "limit_bytes": 0, "result": "skipped"})

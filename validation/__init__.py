@@ -1,6 +1,6 @@
 """The cross-validation harness: finite-screw against Pinocchio and pytorch-kinematics.
 
->>> import validation
+>>> import finite_screw.validation as validation
 >>> validation.assert_agrees("panda")          # raises AssertionError on disagreement
 >>> result = validation.run_validation("panda,tiago", configs=64)
 >>> validation.write_report(result, "results")  # agreement.{md,csv,json,png}

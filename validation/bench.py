@@ -3,7 +3,7 @@
     finite-screw bench [--robots panda,ur5,talos_full_v2,tiago_dual]
                        [--batch 1,10,100,1000,10000,100000]
                        [--quantities fk,jacobian] [--out results]
-    python -m validation.bench ...           (the same options)
+    python -m finite_screw.validation.bench ...           (the same options)
 
 Writes ``benchmark.md``, ``benchmark.json`` and ``benchmark.png`` into
 ``--out``, each atomically (a temporary file, then ``os.replace``).
@@ -746,7 +746,7 @@ def _split(text, default, cast=str):
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m validation.bench", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m finite_screw.validation.bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--robots", default=None)
     p.add_argument("--batch", default=None)
     p.add_argument("--quantities", default=None)

@@ -1,6 +1,6 @@
 """Worst residual of every core property over many random finite screws.
 
-    python -m validation.core_residuals --cases 100000 --seed 0 --out results
+    python -m finite_screw.validation.core_residuals --cases 100000 --seed 0 --out results
 
 Each property of ``tests/test_group_axioms.py``, ``test_screw.py`` and
 ``test_algebra.py`` is measured on ``--cases`` random cases, drawn in a mix of
@@ -26,19 +26,10 @@ import sys
 import time
 from pathlib import Path
 
-from validation._io import write_text_atomic
-
 import numpy as np
 
-_ROOT = Path(__file__).resolve().parents[1]
-if (_ROOT / "tests" / "utils.py").is_file() and str(_ROOT) not in sys.path:
-    sys.path.insert(0, str(_ROOT))
-try:
-    from tests import utils as U
-except ImportError as exc:  # pragma: no cover - only outside a checkout
-    raise ImportError(
-        "validation.core_residuals needs tests/utils.py: run it from a finite-screw checkout"
-    ) from exc
+from . import references as U
+from ._io import write_text_atomic
 
 import finite_screw
 from finite_screw import HALF_TURN_TOL, FiniteScrew, cross, rate_from_twist, triangle, twist_from_rate
@@ -335,7 +326,7 @@ def _markdown(env: dict, rows: list[dict], sweep: list[dict]) -> str:
         "# Core residuals",
         "",
         "Worst residual of each property of the finite-screw core over random cases",
-        "(`python -m validation.core_residuals`). References are independent of the",
+        "(`python -m finite_screw.validation.core_residuals`). References are independent of the",
         "code: Rodrigues' formula, scipy's `expm` and quaternions, the paper's Eq. 3/13/14",
         "in its own symbols, finite differences. `eps` = 2.2e-16.",
         "",

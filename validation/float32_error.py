@@ -1,7 +1,7 @@
 """The float32 error of the torch backend, on every example-robot-data robot.
 
     python -m finite_screw.torch_backend --measure-float32 --out results
-    python -m validation.float32_error --out results [--robots panda,ur5] [--configs 1000]
+    python -m finite_screw.validation.float32_error --out results [--robots panda,ur5] [--configs 1000]
 
 For each robot (fixed base, and again with a floating base) the same
 configurations are evaluated by ``TorchRobot`` in float32 and in float64;

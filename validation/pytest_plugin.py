@@ -2,7 +2,7 @@
 
 Enable it in a ``conftest.py``::
 
-    pytest_plugins = ["validation.pytest_plugin"]
+    pytest_plugins = ["finite_screw.validation.pytest_plugin"]
 
     def test_my_robot(kinematics_agree):
         kinematics_agree("my_robot.urdf")                  # vs Pinocchio

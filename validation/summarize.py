@@ -1,6 +1,6 @@
 """Regenerate the README's results summary from the JSON files in results/.
 
-    python -m validation.summarize [--results results] [--readme README.md]
+    python -m finite_screw.validation.summarize [--results results] [--readme README.md]
 
 The block between ``<!-- summary:start -->`` and ``<!-- summary:end -->`` is
 rewritten; nothing in it is typed by hand. A missing results file leaves its
@@ -73,7 +73,7 @@ def _core(data: dict) -> list[str]:
         "### Group laws ([results/core_residuals.md](results/core_residuals.md))",
         "",
         f"Worst residual over {env['cases']} random finite screws per property (seed {env['seed']}, "
-        f"{env['date_utc'][:10]}; `python -m validation.core_residuals`):",
+        f"{env['date_utc'][:10]}; `python -m finite_screw.validation.core_residuals`):",
         "",
         "| property | Eq. | measure | worst |",
         "|---|---|---|---|",
@@ -98,7 +98,7 @@ def _float32(data: dict) -> list[str]:
         "### float32 ([results/float32_error.md](results/float32_error.md))",
         "",
         f"The torch backend in float32 against float64 over {len(rows)} robots "
-        "(`python -m validation.float32_error`): worst FK position "
+        "(`python -m finite_screw.validation.float32_error`): worst FK position "
         f"{fmt(worst['fk_position_m'])} m, rotation {fmt(worst['fk_rotation_rad'])} rad, "
         f"Jacobian entry {fmt(worst['jacobian'])}; target {data.get('target_m', 1e-5):.0e} m.",
     ]
