@@ -19,29 +19,32 @@ from .errors import (
     NotFoundError,
     RobotDataNotFoundError,
     RobotNotFoundError,
+    FileFormatError,
+    MJCFError,
+    SDFError,
     URDFError,
 )
-
-from .robot import REFERENCES, JointInfo, Robot
+from .model import KINDS, REFERENCES, JointInfo, KinematicTree, Model, build_model
+from .robot import Robot
 from .screw import HALF_TURN_TOL, FiniteScrew, triangle
+from .settings import get_backend, iter_chunks, max_output_bytes, set_backend, set_max_output_bytes
 
 __version__ = "0.1.0"
-
-
-def iter_chunks(method, q, chunk: int = 10_000, **kwargs):
-    """Stream a large batch through ``robot.forward_kinematics`` or
-    ``robot.jacobian``: yields ``(start, result)`` for ``q[start:start+chunk]``
-    (``q`` flattened to ``(B, nq)``), so one chunk's result is alive at a time."""
-    from ._kernels import iter_chunks as _iter_chunks  # numba, when present, loads only here
-
-    return _iter_chunks(method, q, chunk, **kwargs)
 
 __all__ = [
     "FiniteScrew",
     "HALF_TURN_TOL",
     "JointInfo",
+    "KINDS",
+    "KinematicTree",
+    "Model",
     "REFERENCES",
     "Robot",
+    "build_model",
+    "get_backend",
+    "max_output_bytes",
+    "set_backend",
+    "set_max_output_bytes",
     "cross",
     "hat",
     "iter_chunks",
@@ -55,6 +58,9 @@ __all__ = [
     "NotFoundError",
     "RobotDataNotFoundError",
     "RobotNotFoundError",
+    "FileFormatError",
+    "MJCFError",
+    "SDFError",
     "URDFError",
     "__version__",
 ]

@@ -1035,6 +1035,8 @@ def bind(robot, backend: str):
 class Compiled:
     """A Robot's packed arrays and plans, and the calls into the kernels."""
 
+    name = "numba"
+
     def __init__(self, robot):
         self.robot = robot
         self.nq = robot.nq
@@ -1128,10 +1130,10 @@ class Compiled:
         except TypeError:  # an unhashable frame: frame_index names it
             hit = None
         if hit is None:
-            from .robot import _check_reference
+            from .model import check_reference
 
             f = self.robot.frame_index(frame)
-            _check_reference(reference)
+            check_reference(reference)
             hit = (make_plan(self.robot, [f]), _REF_CODE[reference])
             self._jacobian_plans[key] = hit
         plan, ref = hit
@@ -1151,6 +1153,10 @@ class Compiled:
         if self._jacobian_batch(Q, plan, self.P, ref, result):
             self._raise(q)
         return result.reshape(batch + (6, self.nv)) if out is None else out
+
+    def jacobian_and_pose(self, q, frame, reference: str = "world"):
+        """``(jacobian, pose of frame)`` (two kernel calls)."""
+        return self.jacobian(q, frame, reference), self.forward_kinematics(q, (frame,))[..., 0, :, :]
 
     # ------------------------------------------------------------------ input
 

@@ -29,7 +29,7 @@ try:
 except ImportError:  # pragma: no cover - exercised only without numba
     raise ImportError("finite_screw._torch_grad needs numba: pip install 'finite-screw[fast]'") from None
 
-from .robot import PRISMATIC, REVOLUTE
+from .model import PRISMATIC, REVOLUTE
 
 
 @numba.njit(cache=True, parallel=True, fastmath=False, error_model="numpy")

@@ -13,7 +13,10 @@ from collections.abc import Iterable
 __all__ = [
     "InvalidInputError",
     "HalfTurnError",
+    "FileFormatError",
     "URDFError",
+    "MJCFError",
+    "SDFError",
     "NotFoundError",
     "FrameNotFoundError",
     "JointNotFoundError",
@@ -30,11 +33,24 @@ class HalfTurnError(InvalidInputError):
     """The plain quasi-vector (Eq. 3) is infinite: the rotation is a half-turn."""
 
 
-class URDFError(InvalidInputError):
-    """A URDF cannot be turned into a kinematic tree.
+class FileFormatError(InvalidInputError):
+    """A robot description file cannot be turned into a kinematic tree.
 
-    The message names the file (or ``<string>``) and the element at fault.
+    The message names the file (or ``<string>``), the element at fault and,
+    where the reader knows it, the line.
     """
+
+
+class URDFError(FileFormatError):
+    """A URDF cannot be turned into a kinematic tree."""
+
+
+class MJCFError(FileFormatError):
+    """An MJCF (MuJoCo XML) file cannot be turned into a kinematic tree."""
+
+
+class SDFError(FileFormatError):
+    """An SDF file cannot be turned into a kinematic tree."""
 
 
 class RobotDataNotFoundError(InvalidInputError, FileNotFoundError):

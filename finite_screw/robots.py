@@ -211,7 +211,7 @@ def check_registry() -> list[str]:
     every path exists, every installed URDF has an entry, and every
     end-effector is a link of its URDF.
     """
-    from .urdf import parse_urdf  # late: only the check needs the parser
+    from .io.urdf import parse_urdf  # late: only the check needs the parser
 
     problems: list[str] = []
     entries = _entries()

@@ -71,17 +71,10 @@ except ImportError:  # pragma: no cover - exercised only without torch
     ) from None
 
 from .errors import InvalidInputError
-from .robot import (
-    _FLOATING_BASIS,
-    _PLANAR_BASIS,
-    FIXED,
-    FLOATING,
-    PLANAR,
-    PRISMATIC,
-    REFERENCES,
-    REVOLUTE,
-    Robot,
-)
+from .model import BASIS, FIXED, FLOATING, PLANAR, PRISMATIC, REFERENCES, REVOLUTE
+from .robot import Robot
+
+_FLOATING_BASIS, _PLANAR_BASIS = BASIS[FLOATING], BASIS[PLANAR]
 from .screw import FiniteScrew, _product
 
 __all__ = ["TorchRobot", "default_device"]

@@ -28,6 +28,7 @@ import textwrap
 import numpy as np
 import pytest
 
+import finite_screw.settings
 from finite_screw import Robot, _kernels, robots
 from finite_screw.errors import FrameNotFoundError, InvalidInputError
 
@@ -417,7 +418,7 @@ def test_environment_variable_picks_the_auto_backend(monkeypatch, env):
     robot = _fresh_panda()
     q = neutral_q(robot)
     T = robot.forward_kinematics(q)  # backend="auto"
-    picked_numba = robot._fast.auto is not None  # what "auto" bound
+    picked_numba = robot.evaluator("auto").name == "numba"  # what "auto" bound
     assert picked_numba == (env == "numba" or (env in ("auto", "") and _kernels.AVAILABLE))
     assert np.abs(T - numpy_fk(robot, q)).max() <= TOL
 
@@ -430,7 +431,7 @@ def test_bad_environment_variable(monkeypatch):
 
 
 def test_numba_backend_without_numba(monkeypatch):
-    monkeypatch.setattr(_kernels, "AVAILABLE", False)
+    monkeypatch.setattr(finite_screw.settings, "numba_available", lambda: False)
     monkeypatch.delenv(_kernels.BACKEND_ENV, raising=False)
     robot = _fresh_panda()
     q = neutral_q(robot)
@@ -440,7 +441,7 @@ def test_numba_backend_without_numba(monkeypatch):
         robot.jacobian(q, "panda_hand", backend="numba")
     # "auto" falls back to the numpy path.
     T = robot.forward_kinematics(q)
-    assert robot._fast.auto is None
+    assert robot.evaluator("auto").name == "numpy"
     assert np.abs(T - numpy_fk(robot, q)).max() == 0.0
 
 
@@ -454,7 +455,7 @@ def test_robot_stays_picklable_and_copyable():
     Q = configurations(robot, tree, 70, "uniform")
     robot.forward_kinematics(Q[0]), robot.forward_kinematics(Q), robot.jacobian(Q, "tool", backend="numba")
     for twin in (pickle.loads(pickle.dumps(robot)), copy.deepcopy(robot)):
-        assert twin._fast is not robot._fast
+        assert twin.evaluator("numba") is not robot.evaluator("numba")
         assert np.abs(twin.forward_kinematics(Q) - numpy_fk(robot, Q)).max() <= TOL
         assert np.abs(twin.forward_kinematics(Q[3]) - numpy_fk(robot, Q[3])).max() <= TOL
         J = twin.jacobian(Q, "tool", "local", backend="numba")

@@ -14,7 +14,7 @@ import finite_screw
 
 from finite_screw import robots
 from finite_screw.errors import NotFoundError, RobotNotFoundError, URDFError
-from finite_screw.urdf import parse_urdf
+from finite_screw.io.urdf import parse_urdf
 
 
 def _has_erd() -> bool:

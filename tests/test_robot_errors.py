@@ -85,14 +85,14 @@ IDENTITY_Q = np.array([0.0] * 6 + [1.0] + [0.0] * 6)  # ur5 on a free-flyer at i
 
 @pytest.mark.parametrize("shape", [(), (11,), (2, 13), (3, 11)], ids=str)
 def test_qdot_of_wrong_shape(flying, shape):
-    with pytest.raises(InvalidInputError, match=r"^qdot: expected shape \(\.\.\., 12\)"):
+    with pytest.raises(InvalidInputError, match=r"^v: expected shape \(\.\.\., 12\)"):
         flying.frame_velocity(IDENTITY_Q, np.zeros(shape), "tool0")
 
 
 def test_qdot_not_finite(flying):
     qdot = np.zeros(12)
     qdot[4] = np.nan
-    with pytest.raises(InvalidInputError, match="^qdot: "):
+    with pytest.raises(InvalidInputError, match="^v: "):
         flying.frame_velocity(IDENTITY_Q, qdot, "tool0")
 
 

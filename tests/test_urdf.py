@@ -12,7 +12,7 @@ import pytest
 
 from finite_screw import robots
 from finite_screw.errors import InvalidInputError, JointNotFoundError, NotFoundError, URDFError
-from finite_screw.urdf import Joint, Mimic, URDFModel, origin_to_matrix, parse_urdf, rpy_to_matrix
+from finite_screw.io.urdf import Joint, Mimic, URDFModel, origin_to_matrix, parse_urdf, rpy_to_matrix
 
 PLANAR_2R = robots.test_urdf_path("planar_2r")
 TREE = robots.test_urdf_path("tree_all_types")

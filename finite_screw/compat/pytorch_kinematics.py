@@ -22,7 +22,7 @@ Where it differs on purpose (each is tested):
 - Precision: the URDF is read in float64 and every constant is built in
   float64, then cast once; a float64 chain is float64 all the way down
   (pytorch-kinematics rounds every offset to float32, ~1e-7 m).
-- Coverage: every URDF that :func:`finite_screw.urdf.parse_urdf` reads loads,
+- Coverage: every URDF that :func:`finite_screw.io.urdf.parse_urdf` reads loads,
   floating and planar joints included. A floating joint takes 7 parameters
   ``name.x .y .z .qx .qy .qz .qw`` (6 Jacobian columns: linear then angular
   velocity in the joint frame), a planar joint 3 (``name.x .y .theta``).
@@ -45,7 +45,7 @@ import numpy as np
 from ..torch_backend import TorchRobot, torch  # raises the ImportError naming [torch]
 from ..errors import FrameNotFoundError, InvalidInputError, JointNotFoundError, URDFError
 from ..robot import Robot
-from ..urdf import URDFModel, parse_urdf
+from ..io.urdf import URDFModel, parse_urdf
 
 __all__ = [
     "Chain",
@@ -185,7 +185,7 @@ class Chain:
             raise InvalidInputError("model: build a Chain with build_chain_from_urdf(urdf_text)")
         self._model = model
         self.mimic = bool(mimic)
-        self.robot = Robot._from_model(model, mimic=self.mimic, floating_base=False)
+        self.robot = Robot.from_tree(model, mimic=self.mimic)
         self._setup(dtype, device)
 
     def _setup(self, dtype, device):
@@ -360,7 +360,7 @@ class SerialChain(Chain):
         self._model = sub
         self.mimic = chain.mimic
         try:
-            self.robot = Robot._from_model(sub, mimic=self.mimic, floating_base=False)
+            self.robot = Robot.from_tree(sub, mimic=self.mimic)
         except URDFError as exc:
             raise URDFError(f"serial chain {root!r} -> {end_frame_name!r} with mimic=True: {exc} "
                             "(a mimic leader outside the chain; use mimic=False)") from None

@@ -1,7 +1,7 @@
 """A small URDF reader: the kinematic tree and nothing else.
 
-``parse_urdf`` turns a URDF into a :class:`URDFModel` of links and
-:class:`Joint` records. It reads only what kinematics needs -- links, joints,
+``parse_urdf`` turns a URDF into a :class:`~finite_screw.model.KinematicTree`
+of links and :class:`~finite_screw.model.Joint` records (the model layer's types). It reads only what kinematics needs -- links, joints,
 origins, axes, limits and mimic tags -- and skips visuals, collisions,
 inertials, transmissions, gazebo and sensor blocks, which is why it loads
 files whose decorations other parsers choke on (a ``<texture>`` without a
@@ -40,11 +40,15 @@ import math
 import os
 import warnings
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
-from .errors import InvalidInputError, JointNotFoundError, NotFoundError, URDFError
+from ..errors import InvalidInputError, NotFoundError, URDFError
+from ..model import Joint, KinematicTree, Mimic
+
+#: The URDF reader's result type: the model layer's tree (kept under its old name).
+URDFModel = KinematicTree
 
 __all__ = [
     "JOINT_TYPES",
@@ -63,97 +67,6 @@ _ONE_DOF = ("revolute", "continuous", "prismatic")
 # Joints whose motion is defined by their axis (planar: the plane's normal).
 _USES_AXIS = ("revolute", "continuous", "prismatic", "planar")
 _BOUNDED = ("revolute", "prismatic")
-
-
-# --------------------------------------------------------------------------
-# Data
-# --------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Mimic:
-    """``q[follower] = multiplier * q[joint] + offset``."""
-
-    joint: str
-    multiplier: float = 1.0
-    offset: float = 0.0
-
-
-# eq=False: the ndarray fields make field-wise ``==`` ambiguous, and an
-# identity hash keeps the records usable as dict keys.
-@dataclass(frozen=True, eq=False)
-class Joint:
-    """One ``<joint>``, as the file states it (mimic tags not yet resolved).
-
-    ``origin`` maps joint-frame coordinates to parent-link coordinates at
-    zero displacement; the child link's frame is the joint frame. Both arrays
-    are read-only.
-    """
-
-    name: str
-    type: str
-    parent: str
-    child: str
-    origin: np.ndarray
-    axis: np.ndarray
-    lower: float
-    upper: float
-    velocity: float | None
-    effort: float | None
-    mimic: Mimic | None
-
-    @property
-    def is_moving(self) -> bool:
-        return self.type != "fixed"
-
-
-@dataclass(frozen=True, eq=False)
-class URDFModel:
-    """The kinematic tree of a URDF: links and joints in file order."""
-
-    name: str
-    source: str
-    links: tuple[str, ...]
-    joints: tuple[Joint, ...]
-    root: str
-    _by_name: dict = field(init=False, repr=False)
-    _children: dict = field(init=False, repr=False)
-    _parent: dict = field(init=False, repr=False)
-
-    def __post_init__(self):
-        children: dict[str, list[Joint]] = {link: [] for link in self.links}
-        for j in self.joints:
-            children[j.parent].append(j)
-        object.__setattr__(self, "_by_name", {j.name: j for j in self.joints})
-        object.__setattr__(self, "_children", {k: tuple(v) for k, v in children.items()})
-        object.__setattr__(self, "_parent", {j.child: j for j in self.joints})
-
-    def __repr__(self) -> str:
-        return (
-            f"URDFModel(name={self.name!r}, source={self.source!r}, "
-            f"{len(self.links)} links, {len(self.joints)} joints, root={self.root!r})"
-        )
-
-    def joint(self, name: str) -> Joint:
-        """The joint called ``name``; :class:`JointNotFoundError` if none."""
-        try:
-            return self._by_name[name]
-        except KeyError:
-            raise JointNotFoundError(name, self._by_name) from None
-
-    def child_joints(self, link: str) -> tuple[Joint, ...]:
-        """The joints whose parent is ``link``, in file order."""
-        self._check_link(link)
-        return self._children[link]
-
-    def parent_joint(self, link: str) -> Joint | None:
-        """The joint whose child is ``link``; ``None`` for the root."""
-        self._check_link(link)
-        return self._parent.get(link)
-
-    def _check_link(self, link: str) -> None:
-        if link not in self._children:
-            raise NotFoundError("link", link, self.links)
 
 
 # --------------------------------------------------------------------------
@@ -447,7 +360,7 @@ def _check_tree(ctx: _Context, links: list[str], joints: list[Joint]) -> str:
     return roots[0]
 
 
-def parse_urdf(source: str | bytes | os.PathLike) -> URDFModel:
+def parse_urdf(source: str | bytes | os.PathLike) -> KinematicTree:
     """Read the kinematic tree of a URDF.
 
     ``source`` is a path to a ``.urdf`` file, or the URDF text itself (``str``
@@ -489,4 +402,4 @@ def parse_urdf(source: str | bytes | os.PathLike) -> URDFModel:
 
     root_link = _check_tree(ctx, links, joints)
     joints = _resolve_mimics(ctx, joints)
-    return URDFModel(name=name, source=label, links=tuple(links), joints=tuple(joints), root=root_link)
+    return KinematicTree(name=name, source=label, links=tuple(links), joints=tuple(joints), root=root_link)

@@ -1,0 +1,182 @@
+"""The knobs users set, and the batch handling every evaluator shares.
+
+Two settings, each an environment variable with a function that sets it for
+the process (the function wins over the variable):
+
+- the **backend** that ``backend="auto"`` picks: :func:`set_backend` or
+  ``$FINITE_SCREW_BACKEND`` (``"numba"``, ``"numpy"`` or ``"auto"``; auto:
+  numba when it is installed, else numpy);
+- the **memory limit** on one result: :func:`set_max_output_bytes` or
+  ``$FINITE_SCREW_MAX_BYTES`` (default 4 GiB). A larger result raises
+  InvalidInputError with the bytes it needs; stream it with :func:`iter_chunks`.
+
+This module imports numpy only: the numpy path never imports numba.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+
+import numpy as np
+
+from .errors import InvalidInputError
+
+__all__ = [
+    "BACKENDS",
+    "BACKEND_ENV",
+    "DEFAULT_MAX_BYTES",
+    "MAX_BYTES_ENV",
+    "check_out",
+    "check_output_bytes",
+    "get_backend",
+    "iter_chunks",
+    "max_output_bytes",
+    "numba_available",
+    "resolve_backend",
+    "set_backend",
+    "set_max_output_bytes",
+]
+
+BACKENDS = ("auto", "numpy", "numba")
+BACKEND_ENV = "FINITE_SCREW_BACKEND"
+MAX_BYTES_ENV = "FINITE_SCREW_MAX_BYTES"
+DEFAULT_MAX_BYTES = 4 * 2**30
+#: Results below this size skip the limit check (it reads the environment).
+_SMALL_BYTES = 2**20
+#: The numpy path evaluates this much result per chunk: its temporaries are
+#: several times the result, and this bounds them.
+NUMPY_CHUNK_BYTES = 16 * 2**20
+
+_state: dict = {"backend": None, "max_bytes": None}
+
+
+def numba_available() -> bool:
+    """True when numba is installed (checked without importing it)."""
+    return importlib.util.find_spec("numba") is not None
+
+
+def set_backend(backend: str | None) -> None:
+    """What ``backend="auto"`` picks from now on in this process: ``"numba"``,
+    ``"numpy"``, ``"auto"``, or ``None`` to read ``$FINITE_SCREW_BACKEND`` again.
+    Robots bound before keep what they picked."""
+    if backend is not None and backend not in BACKENDS:
+        raise InvalidInputError(f"backend: expected one of {BACKENDS} or None, got {backend!r}")
+    _state["backend"] = backend
+
+
+def get_backend() -> str:
+    """What ``backend="auto"`` resolves to now: ``"numba"`` or ``"numpy"``."""
+    return resolve_backend("auto")
+
+
+def resolve_backend(backend: str) -> str:
+    """``"numpy"`` or ``"numba"`` for a ``backend`` argument."""
+    if backend not in BACKENDS:
+        raise InvalidInputError(f"backend: expected one of {BACKENDS}, got {backend!r}")
+    if backend == "auto":
+        chosen = _state["backend"]
+        if chosen is None:
+            chosen = os.environ.get(BACKEND_ENV, "").strip().lower() or "auto"
+            if chosen not in BACKENDS:
+                raise InvalidInputError(f"${BACKEND_ENV}: expected 'numpy', 'numba' or 'auto', got {chosen!r}")
+        if chosen == "auto":
+            return "numba" if numba_available() else "numpy"
+        backend = chosen
+    if backend == "numba" and not numba_available():
+        raise ImportError("backend='numba' needs numba: pip install 'finite-screw[fast]'")
+    return backend
+
+
+def set_max_output_bytes(n: int | None) -> None:
+    """The largest result (bytes) a call may allocate; ``None`` reads
+    ``$FINITE_SCREW_MAX_BYTES`` again (default 4 GiB)."""
+    if n is not None and (not isinstance(n, (int, np.integer)) or n < 1):
+        raise InvalidInputError(f"n: expected a positive number of bytes or None, got {n!r}")
+    _state["max_bytes"] = None if n is None else int(n)
+
+
+def max_output_bytes() -> int:
+    """The largest result allowed, in bytes."""
+    if _state["max_bytes"] is not None:
+        return _state["max_bytes"]
+    value = os.environ.get(MAX_BYTES_ENV)
+    if not value:
+        return DEFAULT_MAX_BYTES
+    try:
+        return int(float(value))
+    except ValueError:
+        raise InvalidInputError(f"{MAX_BYTES_ENV}: expected a number of bytes, got {value!r}") from None
+
+
+def check_output_bytes(what: str, batch: tuple, inner: tuple) -> None:
+    """InvalidInputError when a result of shape ``batch + inner`` exceeds ``max_output_bytes()``."""
+    n = 8 * math.prod(batch) * math.prod(inner)
+    if n <= _SMALL_BYTES:
+        return
+    limit = max_output_bytes()
+    if n > limit:
+        B = math.prod(batch)
+        hint = "pass frames=[...] to keep fewer frames, or " if what == "forward_kinematics" else ""
+        raise InvalidInputError(
+            f"{what}: the result for {B} configurations, shape {batch + inner} float64, needs "
+            f"{n} bytes ({n / 2**30:.2f} GiB), above the limit of {limit} bytes "
+            f"(finite_screw.set_max_output_bytes or ${MAX_BYTES_ENV}, default {DEFAULT_MAX_BYTES}); "
+            f"{hint}stream q in chunks: "
+            f"for start, x in finite_screw.iter_chunks(robot.{what}, q, chunk=10000): ..."
+        )
+
+
+def check_out(out, shape: tuple, q) -> np.ndarray:
+    """``out`` if it can take a result of ``shape`` (a writeable C-contiguous
+    float64 array of exactly that shape, not overlapping ``q``), else
+    InvalidInputError naming what is wrong."""
+    if not isinstance(out, np.ndarray):
+        raise InvalidInputError(f"out: expected a numpy array of shape {shape} float64, got {type(out).__name__}")
+    problems = []
+    if out.shape != shape:
+        problems.append(f"shape {out.shape}, expected {shape}")
+    if out.dtype != np.float64:
+        problems.append(f"dtype {out.dtype}, expected float64")
+    if not out.flags.c_contiguous:
+        problems.append("not C-contiguous")
+    if not out.flags.writeable:
+        problems.append("read-only")
+    if not problems and isinstance(q, np.ndarray) and np.may_share_memory(out, q):
+        problems.append("it overlaps q")
+    if problems:
+        raise InvalidInputError("out: " + "; ".join(problems))
+    return out
+
+
+def in_chunks(fn, q: np.ndarray, inner: tuple, what: str, *args, out=None) -> np.ndarray:
+    """``fn(q_chunk, *args)`` over the leading axes of ``q (..., nq)``, a chunk
+    of configurations at a time, into one ``(..., *inner)`` result (``out``
+    when given, already checked): bounds the numpy path's temporaries."""
+    batch = q.shape[:-1]
+    if out is None:
+        check_output_bytes(what, batch, inner)
+    B = math.prod(batch)
+    chunk = max(1, NUMPY_CHUNK_BYTES // (8 * max(1, math.prod(inner))))
+    if B <= chunk and out is None:
+        return fn(q, *args)
+    Q = q.reshape(B, q.shape[-1])
+    result = np.empty((B,) + inner) if out is None else out.reshape((B,) + inner)
+    for start in range(0, B, chunk):
+        result[start:start + chunk] = fn(Q[start:start + chunk], *args)
+    return result.reshape(batch + inner) if out is None else out
+
+
+def iter_chunks(method, q, chunk: int = 10_000, **kwargs):
+    """Stream a large batch through ``robot.forward_kinematics`` or
+    ``robot.jacobian`` (or any method taking ``q`` first): yields ``(start,
+    result)`` for ``q[start:start + chunk]``, ``q`` flattened to ``(B, nq)``,
+    so that one chunk's result is alive at a time."""
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise InvalidInputError(f"chunk: expected a positive number of configurations, got {chunk!r}")
+    robot = method.__self__
+    q = robot.check_q(q)
+    Q = q.reshape(math.prod(q.shape[:-1]), robot.nq)
+    for start in range(0, len(Q), chunk):
+        yield start, method(Q[start:start + chunk], **kwargs)
