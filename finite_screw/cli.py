@@ -66,12 +66,39 @@ def build_parser() -> argparse.ArgumentParser:
                         "robot plus followed on robots with mimic joints")
     v.add_argument("--out", default="results", help="output folder")
 
-    b = sub.add_parser("bench", help="time finite-screw against the peers (validation.bench)")
-    b.add_argument("--robots", default=None, help="comma-separated robots (default: bench's)")
-    b.add_argument("--batch", default=None, help="batch sizes (default: bench's)")
-    b.add_argument("--quantities", default=None, help="what to time (default: bench's)")
+    b = sub.add_parser("bench", help="time finite-screw and the peers side by side")
+    b.add_argument("--suites", default="all",
+                   help="comma-separated subset of: " + ", ".join(BENCH_SUITES) + " (default: all)")
+    b.add_argument("--robots", default=None, help="comma-separated robots (default: each suite's)")
     b.add_argument("--out", default="results", help="output folder")
+    for module in _bench_modules(quiet=True).values():
+        module.add_arguments(b)  # each suite's own options
     return p
+
+
+#: Benchmark suites: name -> module of finite_screw.validation with
+#: ``add_arguments(parser)`` (its own options) and ``main(args) -> int``,
+#: each writing its own results/benchmark*.{md,json}.
+BENCH_SUITES = {
+    "core": "bench",                    # FK and Jacobians vs Pinocchio, pytorch-kinematics
+    "peers": "bench_peers",             # every adapter's FK and Jacobian, side by side
+    "second-order": "bench_second_order",  # J-dot, accelerations, Hessians vs Pinocchio
+    "ik": "bench_ik",                   # batched IK vs pytorch-kinematics' PseudoInverseIK
+}
+
+
+def _bench_modules(quiet: bool = False) -> dict:
+    """The suites whose modules import (the harness may be absent: a core-only install)."""
+    import importlib
+
+    found = {}
+    for name, module in BENCH_SUITES.items():
+        try:
+            found[name] = importlib.import_module(f"finite_screw.validation.{module}")
+        except ImportError as exc:
+            if not quiet:
+                print(f"finite-screw bench: suite {name!r} is not available ({exc})", file=sys.stderr)
+    return found
 
 
 def _cmd_list(args) -> int:
@@ -184,14 +211,22 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_bench(args) -> int:
-    try:
-        from finite_screw.validation import bench
-    except ImportError as exc:
-        print(f"finite-screw bench: validation.bench is not available ({exc}); "
+    wanted = list(BENCH_SUITES) if args.suites == "all" else [s.strip() for s in args.suites.split(",") if s.strip()]
+    unknown = [s for s in wanted if s not in BENCH_SUITES]
+    if unknown or not wanted:
+        print(f"finite-screw bench: unknown suite(s) {', '.join(unknown) or '(none given)'}; "
+              f"choose from {', '.join(BENCH_SUITES)}", file=sys.stderr)
+        return 2
+    modules = _bench_modules()
+    missing = [s for s in wanted if s not in modules]
+    if missing:
+        print(f"finite-screw bench: suite(s) {', '.join(missing)} need the harness and its peers: "
               "pip install 'finite-screw[validation]'", file=sys.stderr)
         return 2
-    status = bench.main(args)  # the parsed options: robots, batch, quantities, out
-    return 0 if status is None else int(status)
+    status = 0
+    for name in wanted:
+        status = max(status, int(modules[name].main(args) or 0))
+    return status
 
 
 def main(argv=None) -> int:

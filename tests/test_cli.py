@@ -73,11 +73,12 @@ def test_bench_delegates_to_validation_bench(monkeypatch):
     seen = {}
     fake = types.ModuleType("finite_screw.validation.bench")
     fake.main = lambda args: seen.setdefault("args", args) and 0
+    fake.add_arguments = lambda p: (p.add_argument("--batch"), p.add_argument("--quantities"))
     monkeypatch.setitem(sys.modules, "finite_screw.validation.bench", fake)
     import finite_screw.validation as validation
 
     monkeypatch.setattr(validation, "bench", fake, raising=False)
-    assert main(["bench", "--robots", "panda", "--batch", "1,64", "--quantities", "fk",
+    assert main(["bench", "--suites", "core", "--robots", "panda", "--batch", "1,64", "--quantities", "fk",
                  "--out", "somewhere"]) == 0
     a = seen["args"]
     assert (a.robots, a.batch, a.quantities, a.out) == ("panda", "1,64", "fk", "somewhere")

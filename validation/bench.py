@@ -745,12 +745,17 @@ def _split(text, default, cast=str):
     return tuple(cast(x.strip()) for x in str(text).split(",") if x.strip())
 
 
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """This suite's options on ``finite-screw bench`` (beside --suites, --robots, --out)."""
+    p.add_argument("--batch", default=None, help="core suite: batch sizes (default: the suite's)")
+    p.add_argument("--quantities", default=None, help="core suite: what to time (default: the suite's)")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m finite_screw.validation.bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--robots", default=None)
-    p.add_argument("--batch", default=None)
-    p.add_argument("--quantities", default=None)
     p.add_argument("--out", default="results")
+    add_arguments(p)
     return p
 
 
