@@ -148,7 +148,9 @@ class Joint:
     ``axis`` (child-frame coordinates, unit) through ``point`` (child-frame
     coordinates; URDF: the origin). ``ref`` is the value of ``q`` at which the
     child is at ``origin`` (MJCF's ``ref``; 0 for URDF): the screw of Eq. 3
-    is taken at ``q - ref``. Arrays are read-only.
+    is taken at ``q - ref``. ``neutral`` (multi-DoF joints) is the ``q`` the
+    file poses the joint at (MJCF's ``qpos0`` of a free or ball joint); None:
+    the kind's identity. Arrays are read-only.
     """
 
     name: str
@@ -164,6 +166,7 @@ class Joint:
     mimic: Mimic | None
     point: np.ndarray | None = None
     ref: float = 0.0
+    neutral: tuple | None = None  # q at the file's pose for multi-DoF joints (MJCF free: the body pose)
 
     @property
     def is_moving(self) -> bool:
@@ -375,7 +378,7 @@ def build_model(tree: KinematicTree, *, mimic: bool = True, floating_base: bool 
     neutral: list[float] = []
     widths = {"nq": 0, "nv": 0}
 
-    def add_joint(name, kind: JointKind, parent, child, lo, hi, ref, velocity, effort) -> JointInfo:
+    def add_joint(name, kind: JointKind, parent, child, lo, hi, ref, velocity, effort, q0=None) -> JointInfo:
         info = JointInfo(name, kind.name, parent, child, widths["nq"], widths["nv"], kind.nq, kind.nv,
                          velocity, effort)
         joints.append(info)
@@ -385,7 +388,7 @@ def build_model(tree: KinematicTree, *, mimic: bool = True, floating_base: bool 
         else:
             lower.append(lo)
             upper.append(hi)
-        neutral.extend((ref,) if kind.nq == 1 else kind.neutral)
+        neutral.extend((ref,) if kind.nq == 1 else (kind.neutral if q0 is None else tuple(q0)))
         widths["nq"] += kind.nq
         widths["nv"] += kind.nv
         return info
@@ -438,8 +441,11 @@ def build_model(tree: KinematicTree, *, mimic: bool = True, floating_base: bool 
             offset[i] = -j.ref  # the screw is taken at q - ref
         if j.name in leaders:
             continue
+        if j.neutral is not None and len(j.neutral) != kind.nq:
+            raise error(f"{where}: joint {j.name!r}: neutral has {len(j.neutral)} values, a {kind.name} "
+                        f"joint takes {kind.nq}")
         own[j.name] = info = add_joint(j.name, kind, j.parent, j.child, j.lower, j.upper, j.ref,
-                                       j.velocity, j.effort)
+                                       j.velocity, j.effort, j.neutral)
         q_index[i], v_index[i] = info.q_index, info.v_index
 
     # Mimic followers read their leader's q: x = mult * q_leader + offset - ref_follower.
