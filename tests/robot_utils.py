@@ -488,8 +488,9 @@ def se3_exp(v, w) -> np.ndarray:
 
 def integrate(robot, q, dv) -> np.ndarray:
     """``q`` moved along the velocity ``dv`` (nv,): q + dv for 1-DoF joints,
-    ``T(q) expm(dv^)`` for floating (local (v, w)) and planar (local (vx, vy, wz))
-    joints, the group motion whose derivative the Jacobian columns are."""
+    ``T(q) expm(dv^)`` for floating (local (v, w)), planar (local (vx, vy, wz))
+    and ball (local w) joints, the group motion whose derivative the Jacobian
+    columns are."""
     q = np.array(q, float)
     for j in robot.joints:
         k, v = j.q_index, j.v_index
@@ -497,6 +498,9 @@ def integrate(robot, q, dv) -> np.ndarray:
             x = q[k : k + 7]
             T = homogeneous(quat_matrix(x[3:]), x[:3]) @ se3_exp(dv[v : v + 3], dv[v + 3 : v + 6])
             q[k : k + 7] = np.concatenate([T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_quat()])
+        elif j.type == "ball":  # local angular velocity: R(q) expm([dw])
+            R = quat_matrix(q[k : k + 4]) @ se3_exp([0, 0, 0], dv[v : v + 3])[:3, :3]
+            q[k : k + 4] = Rotation.from_matrix(R).as_quat()
         elif j.type == "planar":
             x, y, th = q[k : k + 3]
             T = homogeneous(rodrigues([0, 0, 1], th), [x, y, 0]) @ se3_exp([dv[v], dv[v + 1], 0], [0, 0, dv[v + 2]])
