@@ -1,52 +1,140 @@
-"""The backward of the CPU fast path of :class:`~finite_screw.torch_backend.TorchRobot`.
+"""The exact backward of FK: the vector-Jacobian product ``dL/dq`` from the poses.
 
-The fast path's forward is the compiled FK of ``_kernels.py``; this module
-gives its exact vector-Jacobian product. A 1-DoF joint ``k`` at velocity
-``qdot_k`` moves every frame ``f`` below it with the spatial twist
-``xi_k(q) qdot_k`` (the derivative law, Eq. 22-25), so
-``dT_f/dq_k = hat(xi_k) T_f`` and, with ``G_f = dL/dT_f`` and
-``A_f = G_f T_f^T``,
+:class:`~finite_screw.torch_backend.TorchRobot`'s CPU fast path computes FK
+with the compiled evaluator, outside autograd; this module gives its
+gradient. A 1-DoF joint ``k`` at velocity ``qdot_k`` moves every node ``f``
+below it with the spatial twist ``xi_k(q) qdot_k`` (the derivative law,
+Eq. 22-25, docs/jacobians.md), so ``dT_f/dq_k = hat(xi_k) T_f`` and, with
+``G_f = dL/dT_f`` and ``A_f = G_f T_f^T``,
 
     dL/dq_k = <A_f, hat(xi_k)> summed over f in subtree(k)
             = xi_k^w . sum_f alpha(A_f) + xi_k^v . sum_f A_f[:3, 3],
 
-``alpha(A) = (A21 - A12, A02 - A20, A10 - A01)``. The subtree sums are one
-reverse-topological pass over ``link_parent``. The joint's spatial screw is
-read off its own link's pose: ``xi_k(q) = Ad_{T_k} xi_k^local`` with the
-constant ``xi_k^local = Ad_{M_k^-1} xi_k`` (``T_k = D_k M_k`` and the joint's
-own motion leaves its screw fixed, so ``Ad_{D_k} xi_k = Ad_{D_parent} xi_k``).
-A mimic follower adds ``mult`` times its term into its leader's entry.
+``alpha(A) = (A21 - A12, A02 - A20, A10 - A01)``. The joint's spatial screw
+is read off its own node's pose: ``xi_k(q) = Ad_{T_k} xi_k^local`` with the
+constant ``xi_k^local = Ad_{M_k^-1} xi_k`` (``T_k = D_k M_k`` and the
+joint's own motion leaves its screw fixed, so ``Ad_{D_k} xi_k =
+Ad_{D_parent} xi_k``). A mimic follower adds ``mult`` times its term into its
+leader's entry.
 
-Needs numba (``pip install 'finite-screw[fast]'``); imported lazily.
+One formula, :class:`FKGrad`, two executions over the same constants:
+
+- :meth:`FKGrad.vjp_compiled`: one compiled pass over the batch (numba,
+  imported on first use: ``pip install 'finite-screw[fast]'``), the default;
+- :meth:`FKGrad.vjp_torch`: the same sums as torch matrix products, which
+  ``vmap`` can batch and autograd can differentiate again (the poses given
+  as a differentiable function of ``q`` make the gradient differentiable).
+
+1-DoF joints only: a multi-DoF joint's ``q`` is not its velocity.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - exercised only without numba
-    raise ImportError("finite_screw._torch_grad needs numba: pip install 'finite-screw[fast]'") from None
+from .model import ONE_DOF, Model
 
-from .model import PRISMATIC, REVOLUTE
+__all__ = ["FKGrad"]
 
 
-@numba.njit(cache=True, parallel=True, fastmath=False, error_model="numpy")
-def _fk_vjp(T, G, out_frames, parent, q_index, mult, xi_local, nq):  # pragma: no cover - compiled
-    """``dL/dq (B, nq)`` from all poses ``T (B, F, 4, 4)`` and ``G (B, n, 4, 4)``,
-    the gradient of the ``n`` output frames ``out_frames``. ``q_index[k] < 0``:
-    link k has no 1-DoF joint."""
-    B, F = T.shape[0], T.shape[1]
-    n = out_frames.shape[0]
+class FKGrad:
+    """A model's constants for the backward (every joint 1-DoF)."""
+
+    def __init__(self, model: Model):
+        N = model.n_nodes
+        one = np.isin(model.kind, ONE_DOF)
+        if np.any(~one & (model.kind != 0)):
+            raise ValueError("FKGrad: 1-DoF joints only")
+        self.parent = np.ascontiguousarray(model.parent, dtype=np.int64)
+        self.q_index = np.where(one, model.q_index, -1).astype(np.int64)
+        self.mult = np.ascontiguousarray(model.mult, dtype=np.float64)
+        self.nq = int(model.nq)
+        self.ancestors = model.ancestors
+        xi_local = np.zeros((N, 6))
+        for k in np.flatnonzero(one):
+            # Ad_{M^-1} (w; v) = (R^T w; R^T (v - p x w)).
+            M = model.M[k]
+            R, p = M[:3, :3], M[:3, 3]
+            w, v = model.xi[k, :3], model.xi[k, 3:]
+            xi_local[k] = np.concatenate([R.T @ w, R.T @ (v - np.cross(p, w))])
+        self.xi_local = xi_local
+        self._torch_constants: dict = {}
+
+    # ------------------------------------------------------------------ compiled
+
+    def vjp_compiled(self, T_all: np.ndarray, G: np.ndarray, out_nodes: np.ndarray) -> np.ndarray:
+        """``dL/dq (B, nq)``; ``T_all (B, N, 4, 4)`` float64, ``G (B, n, 4, 4)``
+        the gradient of the poses of ``out_nodes``."""
+        kernel = _compiled_kernel()
+        # G as it comes (often a broadcast, stride 0: copying it would cost as much as the pass).
+        return kernel(np.ascontiguousarray(T_all, dtype=np.float64), np.asarray(G, dtype=np.float64),
+                      out_nodes, self.parent, self.q_index, self.mult, self.xi_local, self.nq)
+
+    # ------------------------------------------------------------------ torch
+
+    def vjp_torch(self, T_all, G, out_nodes: tuple):
+        """``dL/dq (B, nq)`` in torch ops; ``T_all (B, N, 4, 4)``, ``G (B, n, 4, 4)``
+        tensors of one dtype. Differentiable in both."""
+        import torch
+
+        key = (out_nodes, G.dtype, G.device)
+        c = self._torch_constants.get(key)
+        if c is None:
+            kw = dict(dtype=G.dtype, device=G.device)
+            out = np.asarray(out_nodes, dtype=np.int64)
+            # pick[k, m]: node k is out_nodes[m] or above it (the subtree sum's terms).
+            pick = torch.as_tensor(self.ancestors[out].T.astype(np.float64), **kw)
+            to_q = np.zeros((len(self.parent), self.nq))
+            one = np.flatnonzero(self.q_index >= 0)
+            np.add.at(to_q, (one, self.q_index[one]), self.mult[one])
+            c = (torch.as_tensor(out, device=G.device), pick,
+                 torch.as_tensor(self.xi_local, **kw)[..., None], torch.as_tensor(to_q, **kw))
+            if len(self._torch_constants) < 64:
+                self._torch_constants[key] = c
+        out, pick, xl, to_q = c
+        T = T_all.to(G.dtype)
+        A = G @ T.index_select(1, out).transpose(-1, -2)  # (B, n, 4, 4)
+        terms = torch.stack([A[..., 2, 1] - A[..., 1, 2], A[..., 0, 2] - A[..., 2, 0],
+                             A[..., 1, 0] - A[..., 0, 1], A[..., 0, 3], A[..., 1, 3], A[..., 2, 3]], -1)
+        S = pick @ terms  # subtree sums, (B, N, 6)
+        R, p = T[..., :3, :3], T[..., :3, 3]
+        w = (R @ xl[:, :3]).squeeze(-1)
+        v = (R @ xl[:, 3:]).squeeze(-1) + torch.linalg.cross(p, w)
+        per_node = (w * S[..., :3]).sum(-1) + (v * S[..., 3:]).sum(-1)  # (B, N)
+        return per_node @ to_q
+
+
+_KERNEL = None
+_prange = range  # numba.prange once the kernel is compiled
+
+
+def _compiled_kernel():
+    """The numba kernel, compiled on first use (numba imported here, not at import)."""
+    global _KERNEL, _prange
+    if _KERNEL is None:
+        try:
+            import numba
+        except ImportError:  # pragma: no cover - exercised only without numba
+            raise ImportError("the compiled FK backward needs numba: pip install 'finite-screw[fast]'") from None
+        _prange = numba.prange
+        _KERNEL = numba.njit(cache=True, parallel=True, fastmath=False, error_model="numpy")(_fk_vjp)
+    return _KERNEL
+
+
+def _fk_vjp(T, G, out_nodes, parent, q_index, mult, xi_local, nq):  # pragma: no cover - compiled
+    """``dL/dq (B, nq)`` from all poses ``T (B, N, 4, 4)`` and ``G (B, n, 4, 4)``,
+    the gradient of the ``n`` output nodes ``out_nodes``. ``q_index[k] < 0``:
+    node k has no 1-DoF joint."""
+    B, N = T.shape[0], T.shape[1]
+    n = out_nodes.shape[0]
     grad = np.zeros((B, nq))
     chunk = 64  # one scratch array per chunk of configurations, not per configuration
-    for start in numba.prange((B + chunk - 1) // chunk):
-        S = np.empty((F, 6))  # per link: subtree sum of (alpha(A_f), A_f[:3, 3])
+    for start in _prange((B + chunk - 1) // chunk):
+        S = np.empty((N, 6))  # per node: subtree sum of (alpha(A_f), A_f[:3, 3])
         for b in range(start * chunk, min(B, start * chunk + chunk)):
             S[:] = 0.0
             for m in range(n):
-                f = out_frames[m]
+                f = out_nodes[m]
                 g = G[b, m]
                 t = T[b, f]
                 # A_ij = sum_k G_ik T_jk; only the antisymmetric part of A[:3, :3]
@@ -63,7 +151,7 @@ def _fk_vjp(T, G, out_frames, parent, q_index, mult, xi_local, nq):  # pragma: n
                 S[f, 3] += g[0, 3]
                 S[f, 4] += g[1, 3]
                 S[f, 5] += g[2, 3]
-            for k in range(F - 1, -1, -1):  # children after parents: reverse order sums subtrees
+            for k in range(N - 1, -1, -1):  # children after parents: reverse order sums subtrees
                 p = parent[k]
                 if q_index[k] >= 0:
                     t = T[b, k]
@@ -82,30 +170,3 @@ def _fk_vjp(T, G, out_frames, parent, q_index, mult, xi_local, nq):  # pragma: n
                     for c in range(6):
                         S[p, c] += S[k, c]
     return grad
-
-
-class FKGradPlan:
-    """A robot's constants for :func:`fk_vjp` (1-DoF joints only)."""
-
-    def __init__(self, robot):
-        F = len(robot.frame_names)
-        one = np.isin(robot.link_type, (REVOLUTE, PRISMATIC))
-        self.parent = np.ascontiguousarray(robot.link_parent, dtype=np.int64)
-        self.q_index = np.where(one, robot.link_q, -1).astype(np.int64)
-        self.mult = np.ascontiguousarray(robot.link_mult, dtype=np.float64)
-        self.nq = int(robot.nq)
-        xi_local = np.zeros((F, 6))
-        for k in np.flatnonzero(one):
-            # Ad_{M^-1} (w; v) = (R^T w; R^T (v - p x w)).
-            M = robot.link_M[k]
-            R, p = M[:3, :3], M[:3, 3]
-            w, v = robot.link_xi[k, :3], robot.link_xi[k, 3:]
-            xi_local[k] = np.concatenate([R.T @ w, R.T @ (v - np.cross(p, w))])
-        self.xi_local = xi_local
-
-
-def fk_vjp(plan: FKGradPlan, T_all: np.ndarray, G: np.ndarray, out_frames: np.ndarray) -> np.ndarray:
-    """``dL/dq (B, nq)``; ``T_all (B, F, 4, 4)`` float64, ``G (B, n, 4, 4)``."""
-    # G as it comes (often a broadcast, stride 0: copying it would cost as much as the pass).
-    return _fk_vjp(np.ascontiguousarray(T_all, dtype=np.float64), np.asarray(G, dtype=np.float64),
-                   out_frames, plan.parent, plan.q_index, plan.mult, plan.xi_local, plan.nq)

@@ -156,7 +156,8 @@ def test_jacobian_with_grad_takes_the_plain_path():
 
 
 def test_plain_path_for_floating_base_and_double_backward():
-    """A floating base is not on the fast path; fast=False gives second derivatives."""
+    """A floating base is not on the fast path; both paths give second derivatives
+    (the fast one through its create_graph backward), equal to each other."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         a1 = Robot.from_urdf(robots.urdf_path("a1"), floating_base=True)
@@ -173,9 +174,11 @@ def test_plain_path_for_floating_base_and_double_backward():
     (h,) = torch.autograd.grad(g.sum(), q)  # would raise on the once-differentiable fast path
     assert torch.isfinite(h).all()
     fast = pair("panda")[0]
-    (gf,) = torch.autograd.grad(fast.forward_kinematics(q)[..., :3, 3].sum(), q, create_graph=True)
-    with pytest.raises(RuntimeError):
-        torch.autograd.grad(gf.sum(), q)
+    Tf = fast.forward_kinematics(q)
+    assert "_FastFKBackward" in grad_fn_names(Tf)
+    (gf,) = torch.autograd.grad(Tf[..., :3, 3].sum(), q, create_graph=True)
+    (hf,) = torch.autograd.grad(gf.sum(), q)  # the fast path is twice-differentiable too
+    assert float((gf - g).abs().max()) < 1e-12 and float((hf - h).abs().max()) < 1e-12
 
 
 def test_drop_in_takes_the_fast_path():
