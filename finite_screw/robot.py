@@ -247,12 +247,64 @@ class Robot:
         q = self.check_q(q)
         return joint_screws(self.model, q, chain(self.model, q))
 
+    # ------------------------------------------------------------------ velocity, acceleration, Hessian
+    # One family (docs/second_order.md): the frame's velocity J v, the rate
+    # of its Jacobian, its acceleration and the Hessian, all from the joint
+    # screws and their screw cross products (Eq. 14), in Pinocchio's three
+    # references. v and a are velocities in the order of the Jacobian's
+    # columns; a floating joint's are (linear, angular) in its own frame,
+    # as Pinocchio's. q, v, a may have any batch shapes that broadcast.
+
     def frame_velocity(self, q, v, frame: str | int, reference: str = "world", *,
                        backend: str = "auto") -> np.ndarray:
-        """The frame's velocity ``J(q) @ v``, ``(..., 6)``, ``(v; w)`` in ``reference``."""
+        """The frame's velocity ``J(q) @ v``, ``(..., 6)``, ``(linear; angular)`` in
+        ``reference`` (Pinocchio's getFrameVelocity)."""
         v = as_float_array(v, "v", (self.nv,))
         J = self.jacobian(q, frame, reference, backend=backend)
         return np.einsum("...ij,...j->...i", J, v)
+
+    def jacobian_time_variation(self, q, v, frame: str | int, reference: str = "world", *,
+                                backend: str = "auto") -> np.ndarray:
+        """``J-dot = d/dt J(q(t))`` at velocity ``v``, ``(..., 6, nv)``, rows ``(v; w)``:
+        Pinocchio's computeJointJacobiansTimeVariation + getFrameJacobianTimeVariation
+        in each reference. Column j is ``sum_k (c_k x c_j) v_k`` over the joints k at
+        or above j (docs/second_order.md)."""
+        return self._second_order(backend).jacobian_time_variation(q, v, frame, reference)
+
+    def frame_acceleration(self, q, v, a, frame: str | int, reference: str = "world",
+                           classical: bool = False, *, backend: str = "auto") -> np.ndarray:
+        """The frame's acceleration at ``(q, v, a = v-dot)``, ``(..., 6)``, ``(linear; angular)``.
+
+        ``classical=False``: the spatial acceleration, Pinocchio's
+        getFrameAcceleration (world: ``J a + J-dot v``; local: the body
+        acceleration; local_world_aligned: that one in world axes).
+        ``classical=True``: getFrameClassicalAcceleration, the linear part plus
+        ``w x v`` (the frame origin's acceleration in local and
+        local_world_aligned; in world, that of the body point at the world origin).
+        """
+        return self._second_order(backend).frame_acceleration(q, v, a, frame, reference, classical)
+
+    def kinematic_hessian(self, q, frame: str | int, reference: str = "world", *,
+                          backend: str = "auto") -> np.ndarray:
+        """``H[..., i, j, k] = d J[..., i, j] / d q_k``, ``(..., 6, nv, nv)``, so that
+        ``J-dot = H @ v``. ``q_k`` moves along velocity ``k`` (a multi-DoF joint: the
+        exponential in its own frame, as Pinocchio). Pinocchio's
+        getFrameKinematicHessian has the same indices; its numpy view must be read
+        as ``H_pin.ravel(order="C").reshape(H_pin.shape, order="F")``
+        (docs/second_order.md, "Index convention")."""
+        return self._second_order(backend).kinematic_hessian(q, frame, reference)
+
+    def _second_order(self, backend: str):
+        """The second-order evaluator for ``backend`` (cached). The numpy one
+        serves both backends: it meets the speed target (docs/second_order.md)."""
+        resolve_backend(backend)  # a bad name is an InvalidInputError here too
+        ev = self.__dict__.get("_second_order_ev")
+        if ev is None:
+            from .evaluators.second_order import SecondOrderEvaluator
+
+            ev = SecondOrderEvaluator(self.model)
+            object.__setattr__(self, "_second_order_ev", ev)  # frozen; this is a cache
+        return ev
 
     # ------------------------------------------------------------------ transitional
     # The compiled and torch evaluators still read these per-link views; they
