@@ -27,7 +27,14 @@ import sys
 
 import numpy as np
 
+from .errors import RobotDataNotFoundError
+
 __all__ = ["main", "build_parser"]
+
+_VALIDATION_ADVICE = "pip install 'finite-screw[validation]'"
+#: The extra that brings a module, where it is not the validation extra.
+_EXTRA_ADVICE = {"numba": "pip install 'finite-screw[fast]'", "llvmlite": "pip install 'finite-screw[fast]'",
+                 "torch": "pip install 'finite-screw[torch]'"}
 
 _PEERS = ("pinocchio", "pytorch-kinematics")
 
@@ -71,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated subset of: " + ", ".join(BENCH_SUITES) + " (default: all)")
     b.add_argument("--robots", default=None, help="comma-separated robots (default: each suite's)")
     b.add_argument("--out", default="results", help="output folder")
-    for module in _bench_modules(quiet=True).values():
+    for module in _bench_modules()[0].values():
         module.add_arguments(b)  # each suite's own options
     return p
 
@@ -87,18 +94,22 @@ BENCH_SUITES = {
 }
 
 
-def _bench_modules(quiet: bool = False) -> dict:
-    """The suites whose modules import (the harness may be absent: a core-only install)."""
+def _bench_modules() -> tuple[dict, dict]:
+    """``(found, broken)``: the suites whose modules import, and those whose
+    modules exist but need a module this install lacks (name -> the
+    ModuleNotFoundError). A suite module that does not exist is left out of
+    both: it is simply skipped."""
     import importlib
 
-    found = {}
+    found, broken = {}, {}
     for name, module in BENCH_SUITES.items():
+        full = f"finite_screw.validation.{module}"
         try:
-            found[name] = importlib.import_module(f"finite_screw.validation.{module}")
-        except ImportError as exc:
-            if not quiet:
-                print(f"finite-screw bench: suite {name!r} is not available ({exc})", file=sys.stderr)
-    return found
+            found[name] = importlib.import_module(full)
+        except ModuleNotFoundError as exc:
+            if exc.name != full:  # the module is there; something it imports is not
+                broken[name] = exc
+    return found, broken
 
 
 def _cmd_list(args) -> int:
@@ -217,16 +228,35 @@ def _cmd_bench(args) -> int:
         print(f"finite-screw bench: unknown suite(s) {', '.join(unknown) or '(none given)'}; "
               f"choose from {', '.join(BENCH_SUITES)}", file=sys.stderr)
         return 2
-    modules = _bench_modules()
-    missing = [s for s in wanted if s not in modules]
-    if missing:
-        print(f"finite-screw bench: suite(s) {', '.join(missing)} need the harness and its peers: "
-              "pip install 'finite-screw[validation]'", file=sys.stderr)
+    modules, broken = _bench_modules()
+    for name in wanted:
+        if name in broken:
+            raise broken[name]  # main() prints the install advice
+    wanted = [s for s in wanted if s in modules]
+    if not wanted:
+        print("finite-screw bench: none of the suites asked for is in this install", file=sys.stderr)
         return 2
     status = 0
     for name in wanted:
         status = max(status, int(modules[name].main(args) or 0))
     return status
+
+
+#: The module each peer of ``validate --peers`` imports.
+_PEER_MODULES = {"pinocchio": "pinocchio", "pytorch-kinematics": "pytorch_kinematics", "mujoco": "mujoco",
+                 "drake": "pydrake"}
+
+
+def _missing_modules(args) -> list[str]:
+    """The modules of the validation extra that ``args.command`` will need and
+    cannot find: ``validate`` needs its peers and matplotlib (for the report)."""
+    import importlib.util
+
+    if args.command != "validate":
+        return []
+    peers = [p.strip() for p in str(getattr(args, "peers", "")).split(",") if p.strip()]
+    needed = ["matplotlib"] + [_PEER_MODULES[p] for p in peers if p in _PEER_MODULES]
+    return [m for m in needed if importlib.util.find_spec(m) is None]
 
 
 def main(argv=None) -> int:
@@ -235,7 +265,25 @@ def main(argv=None) -> int:
     args.argv = argv
     handler = {"list": _cmd_list, "fk": _cmd_fk, "validate": _cmd_validate,
                "bench": _cmd_bench}[args.command]
-    return handler(args)
+    missing = _missing_modules(args)
+    if missing:  # before any work: a run that dies at the report would leave half its files
+        print(f"finite-screw {args.command}: needs {', '.join(map(repr, missing))}, not installed: "
+              f"{_VALIDATION_ADVICE}", file=sys.stderr)
+        return 2
+    try:
+        return handler(args)
+    except ImportError as exc:
+        # A module of an extra is missing (core-only install): the advice, not a
+        # traceback. A missing module of finite_screw itself is a bug: raise it.
+        missing = (getattr(exc, "name", None) or "").split(".")[0]
+        if not missing or missing == "finite_screw":
+            raise
+        print(f"finite-screw {args.command}: needs {missing!r}, which is not installed: "
+              f"{_EXTRA_ADVICE.get(missing, _VALIDATION_ADVICE)}", file=sys.stderr)
+        return 2
+    except RobotDataNotFoundError as exc:  # example-robot-data (or a URDF) is missing
+        print(f"finite-screw {args.command}: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # python -m finite_screw.cli

@@ -83,3 +83,68 @@ def test_bench_delegates_to_validation_bench(monkeypatch):
     a = seen["args"]
     assert (a.robots, a.batch, a.quantities, a.out) == ("panda", "1,64", "fk", "somewhere")
 
+
+
+# ---------------------------------------------------------------------- missing extras
+# (the same commands on a real core-only install: tests/test_core_only.py)
+
+
+def _raise_missing(name):
+    def handler(args):
+        raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+    return handler
+
+
+@pytest.mark.parametrize("module,extra", [("pinocchio", "validation"), ("matplotlib.pyplot", "validation"),
+                                          ("numba", "fast"), ("torch", "torch")])
+def test_a_missing_extra_prints_the_advice_and_exits_2(monkeypatch, capsys, module, extra):
+    import finite_screw.cli as cli
+
+    monkeypatch.setattr(cli, "_cmd_list", _raise_missing(module))
+    assert main(["list"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("finite-screw list: ") and f"pip install 'finite-screw[{extra}]'" in err
+    assert repr(module.split(".")[0]) in err
+
+
+def test_a_missing_module_of_finite_screw_itself_is_a_bug_and_raises(monkeypatch):
+    import finite_screw.cli as cli
+
+    monkeypatch.setattr(cli, "_cmd_list", _raise_missing("finite_screw.nowhere"))
+    with pytest.raises(ModuleNotFoundError):
+        main(["list"])
+
+
+def test_missing_robot_data_prints_the_advice_and_exits_2(monkeypatch, capsys):
+    from finite_screw import robots
+
+    monkeypatch.setenv(robots.ROBOTS_DIR_ENV, "/nonexistent/robots")
+    for argv in (["list"], ["fk", "panda"]):
+        assert main(argv) == 2
+        assert "FINITE_SCREW_ROBOTS_DIR" in capsys.readouterr().err
+
+
+def test_validate_checks_its_modules_before_any_work(monkeypatch, capsys, tmp_path):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    out = tmp_path / "out"
+    assert main(["validate", "--robots", "panda", "--configs", "2", "--out", str(out)]) == 2
+    assert "'matplotlib'" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_bench_skips_a_suite_that_is_not_there_and_refuses_one_that_cannot_import(monkeypatch, capsys):
+    import finite_screw.cli as cli
+
+    fake = types.ModuleType("fake_suite")
+    fake.main = lambda args: 0
+    fake.add_arguments = lambda p: None
+    broken = ModuleNotFoundError("No module named 'pinocchio'", name="pinocchio")
+    monkeypatch.setattr(cli, "_bench_modules", lambda: ({"core": fake}, {"peers": broken}))
+    assert main(["bench", "--suites", "core,ik"]) == 0  # ik's module does not exist: skipped
+    assert main(["bench", "--suites", "ik"]) == 2  # nothing left to run
+    assert main(["bench", "--suites", "core,peers"]) == 2
+    assert "pip install 'finite-screw[validation]'" in capsys.readouterr().err
