@@ -164,9 +164,9 @@ class Robot:
         ev = cache.get(choice)
         if ev is None:
             if choice == "numba":
-                from ._kernels import Compiled
+                from .evaluators.numba import NumbaEvaluator
 
-                ev = Compiled(self)
+                ev = NumbaEvaluator(self.model)
             else:
                 from .evaluators.numpy import NumpyEvaluator
 
@@ -295,15 +295,20 @@ class Robot:
         return self._second_order(backend).kinematic_hessian(q, frame, reference)
 
     def _second_order(self, backend: str):
-        """The second-order evaluator for ``backend`` (cached). The numpy one
-        serves both backends: it meets the speed target (docs/second_order.md)."""
-        resolve_backend(backend)  # a bad name is an InvalidInputError here too
-        ev = self.__dict__.get("_second_order_ev")
+        """The second-order evaluator ``backend`` picks (cached): numpy
+        (``evaluators/second_order.py``) or numba (``evaluators/numba_second_order.py``)."""
+        choice = resolve_backend(backend)
+        cache = self.__dict__.get("_second_order_evs")
+        if cache is None:
+            cache = {}
+            object.__setattr__(self, "_second_order_evs", cache)  # frozen; this is a cache
+        ev = cache.get(choice)
         if ev is None:
-            from .evaluators.second_order import SecondOrderEvaluator
-
-            ev = SecondOrderEvaluator(self.model)
-            object.__setattr__(self, "_second_order_ev", ev)  # frozen; this is a cache
+            if choice == "numba":
+                from .evaluators.numba_second_order import NumbaSecondOrderEvaluator as Evaluator
+            else:
+                from .evaluators.second_order import SecondOrderEvaluator as Evaluator
+            ev = cache[choice] = Evaluator(self.model)
         return ev
 
     # ------------------------------------------------------------------ transitional
