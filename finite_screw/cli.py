@@ -7,13 +7,14 @@
     finite-screw validate --robots panda,tiago --configs 64 --out results
     finite-screw bench --robots panda --out results
 
-``validate`` exits 0 when finite-screw agrees with Pinocchio on every robot
-both load, 1 on any disagreement (or if either of the two raises while
-computing a robot it loaded), 2 on a usage error (bad option, unknown robot).
-A robot that finite-screw or Pinocchio cannot load is listed under "Load
-failures" in agreement.md and does not change the exit status.
-Disagreements of the pytorch-kinematics pairs are reported, not fatal: that
-peer's float32 parse is its own business.
+``validate`` exits 0 when finite-screw agrees with every peer on every robot
+both load and no system is named an outlier or returned a fault; 1 on any
+disagreement of finite-screw, any outlier (the system the majority outvotes)
+or fault (a non-finite value or non-rigid pose), or a compute failure of
+finite-screw; 2 on a usage error (bad option, unknown robot, an unknown peer or
+a ``module:Class`` that does not import: the message lists the known peers).
+A robot that a system cannot load is listed under "Load failures" in
+agreement.md and does not change the exit status.
 
 Heavy modules (the peers, matplotlib, tqdm) are imported only by the
 subcommand that needs them, so ``finite-screw list`` stays fast.
@@ -36,7 +37,7 @@ _VALIDATION_ADVICE = "pip install 'finite-screw[validation]'"
 _EXTRA_ADVICE = {"numba": "pip install 'finite-screw[fast]'", "llvmlite": "pip install 'finite-screw[fast]'",
                  "torch": "pip install 'finite-screw[torch]'"}
 
-_PEERS = ("pinocchio", "pytorch-kinematics")
+_PEERS = ("pinocchio", "pytorch-kinematics", "mujoco", "drake")  # the built-in peers
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -61,12 +62,19 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--configs", type=int, default=1000, help="configurations per robot")
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--peers", default=",".join(_PEERS),
-                   help="comma-separated subset of: " + ", ".join(_PEERS))
-    v.add_argument("--fk-tol", type=float, default=1e-10,
-                   help="FK tolerance of the float64 pair finite-screw vs pinocchio "
-                        "(pairs with pytorch-kinematics keep 1e-5)")
-    v.add_argument("--jac-tol", type=float, default=1e-9,
-                   help="Jacobian tolerance of the float64 pair (idem)")
+                   help="comma-separated peers: built-in (" + ", ".join(_PEERS) + "), names of "
+                        "the 'finite_screw.adapters' entry-point group, or package.module:Class "
+                        "(default: every built-in)")
+    v.add_argument("--fk-tol", type=float, default=None,
+                   help="FK tolerance of the float64 tolerance class (default 1e-10; the "
+                        "float32-parse class of pytorch-kinematics keeps 1e-5)")
+    v.add_argument("--jac-tol", type=float, default=None,
+                   help="Jacobian tolerance of the float64 class (default 1e-9; idem)")
+    v.add_argument("--jobs", type=int, default=1,
+                   help="worker processes, one robot at a time each; a crash of a peer is a "
+                        "recorded failure (default 1; 0: in this process, unisolated)")
+    v.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the robots on an existing Dask cluster (tcp://host:8786)")
     v.add_argument("--mimic", choices=("independent", "followed", "both"), default="both",
                    help="independent: followers are DoFs (all pairs); followed: finite-screw "
                         "and pinocchio follow leaders; both (default): independent on every "
@@ -175,15 +183,19 @@ def _cmd_fk(args) -> int:
 def _cmd_validate(args) -> int:
     try:
         import finite_screw.validation as validation
-        from finite_screw.validation.harness import resolve_robots
+        from finite_screw.validation import compare
+        from finite_screw.validation.adapters import UnknownPeerError, known_systems
+        from finite_screw.validation.harness import resolve_robots, resolve_systems
     except ImportError as exc:
         print(f"finite-screw validate: {exc}", file=sys.stderr)
         return 2
-    peers = tuple(p.strip() for p in args.peers.split(",") if p.strip())
-    unknown = [p for p in peers if p not in _PEERS]
-    if unknown or args.configs < 1:
-        why = (f"unknown peer(s) {', '.join(unknown)}; choose from {', '.join(_PEERS)}"
-               if unknown else "--configs must be >= 1")
+    try:
+        systems = resolve_systems(args.peers)
+    except UnknownPeerError as exc:
+        print(f"finite-screw validate: {exc}", file=sys.stderr)
+        return 2
+    if args.configs < 1 or args.jobs < 0:
+        why = "--configs must be >= 1" if args.configs < 1 else "--jobs must be >= 0"
         print(f"finite-screw validate: {why}", file=sys.stderr)
         return 2
     try:
@@ -197,28 +209,41 @@ def _cmd_validate(args) -> int:
         return 2
 
     command = "finite-screw " + " ".join(shlex.quote(a) for a in args.argv)
-    result = validation.run_validation(
-        args.robots, configs=args.configs, seed=args.seed, peers=peers, fk_tol=args.fk_tol,
-        jac_tol=args.jac_tol, mimic=args.mimic, progress=True, command=command)
+    try:
+        result = validation.run_validation(
+            args.robots, configs=args.configs, seed=args.seed, peers=systems[1:],
+            fk_tol=compare.FK_TOL if args.fk_tol is None else args.fk_tol,
+            jac_tol=compare.JAC_TOL if args.jac_tol is None else args.jac_tol,
+            mimic=args.mimic, progress=True, command=command, jobs=args.jobs,
+            scheduler=args.scheduler)
+    except UnknownPeerError as exc:
+        print(f"finite-screw validate: {exc}; known peers: {', '.join(known_systems())}",
+              file=sys.stderr)
+        return 2
+    except ImportError as exc:  # --scheduler without Dask installed
+        print(f"finite-screw validate: {exc}", file=sys.stderr)
+        return 2
     files = validation.write_report(result, args.out)
 
-    fsp = result.pair()
     print(f"{len({r.robot for r in result.records})} robots, {args.configs} configurations each, "
           f"mimic={args.mimic}; {result.environment['runtime_s']} s")
-    for a, b in (("finite-screw", "pinocchio"), ("finite-screw", "pytorch-kinematics"),
-                 ("pinocchio", "pytorch-kinematics")):
-        rs = result.pair(a, b)
-        if rs:
-            w = max(rs, key=lambda r: r.max_error / r.tolerance)
-            print(f"  {a} vs {b}: {sum(r.agrees for r in rs)}/{len(rs)} records agree; "
-                  f"worst {w.max_error:.2e} ({w.robot}, {w.quantity}, tolerance {w.tolerance:.0e})")
+    for system, verdict in result.verdicts().items():
+        print(f"  {system}: {' '.join(verdict.replace('**', '').split())[:160]}")
+    labels = result.systems
+    for i, a in enumerate(labels):
+        for b in labels[i + 1:]:
+            rs = result.pair(a, b)
+            if rs:
+                w = max(rs, key=lambda r: r.max_error / r.tolerance)
+                print(f"  {a} vs {b}: {sum(r.agrees for r in rs)}/{len(rs)} records agree; "
+                      f"worst {w.max_error:.2e} ({w.robot}, {w.quantity}, tolerance {w.tolerance:.0e})")
     for f in result.load_failures:
         print(f"  {f.stage} failure: {f.robot} in {f.system} ({f.mimic}): "
               f"{' '.join(f.error.split())[:120]}")
     print("  wrote " + ", ".join(str(p) for p in files.values()))
-    if not fsp:
+    if not result.pair():
         print("  (finite-screw and pinocchio were compared on no robot)")
-    return 0 if result.finite_screw_agrees else 1
+    return 0 if result.ok else 1
 
 
 def _cmd_bench(args) -> int:

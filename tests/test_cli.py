@@ -18,7 +18,7 @@ def test_validate_panda_exits_0_and_writes_the_four_files(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == sorted(FILES)
     data = json.loads((out / "agreement.json").read_text())
     pairs = {(r["a"], r["b"]) for r in data["records"]}
-    assert len(pairs) == 3  # all three pairs tabled
+    assert len(pairs) == 10  # every pair of the five systems (the default: every built-in peer)
     assert data["environment"]["configs_per_robot"] == 8
     assert "validate --robots panda" in data["environment"]["command"]
     assert "finite-screw vs pinocchio" in capsys.readouterr().out
@@ -49,7 +49,7 @@ def test_usage_errors_exit_2(argv):
 
 
 def test_unknown_peer_exits_2(tmp_path):
-    assert main(["validate", "--robots", "panda", "--peers", "drake",
+    assert main(["validate", "--robots", "panda", "--peers", "bullet",
                  "--out", str(tmp_path)]) == 2
 
 

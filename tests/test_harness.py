@@ -15,7 +15,7 @@ import pytest
 
 from finite_screw import robots
 from finite_screw.validation import compare, harness, sampling
-from finite_screw.validation.adapters import PinocchioAdapter, load_adapter
+from finite_screw.validation.adapters import load_adapter
 from finite_screw.validation.report import FILES, write_atomic, write_report
 
 PLANAR_2R = str(robots.test_urdf_path("planar_2r"))
@@ -135,28 +135,18 @@ def test_attribution_needs_three_systems():
     assert blame == {frozenset({"a", "b"}): None}
 
 
-def test_harness_attributes_a_planted_fault(monkeypatch):
-    """A Pinocchio adapter shifted by 1 mm is named as the outlier."""
-
-    class Shifted(PinocchioAdapter):
-        def fk(self, Q, frames):
-            T = super().fk(Q, frames)
-            T[..., 0, 3] += 1e-3
-            return T
-
-    real = harness.load_adapter
-
-    def fake(system, path, **kw):
-        return Shifted(path, **kw) if system == "pinocchio" else real(system, path, **kw)
-
-    monkeypatch.setattr(harness, "load_adapter", fake)
-    result = harness.run_validation([PLANAR_2R], configs=8, mimic="independent")
+def test_harness_attributes_a_planted_fault():
+    """A Pinocchio adapter shifted by 1 mm (a module:Class peer) is named as the outlier."""
+    result = harness.run_validation([PLANAR_2R], configs=8, mimic="independent",
+                                    peers=("third_party_adapters:ShiftedPinocchio",
+                                           "pytorch-kinematics"))
     by = {(r.a, r.b, r.quantity): r for r in result.records}
     assert by["finite-screw", "pinocchio", "fk_position"].outlier == "pinocchio"
     assert by["pinocchio", "pytorch-kinematics", "fk_position"].outlier == "pinocchio"
     assert by["finite-screw", "pytorch-kinematics", "fk_position"].agrees
     assert by["finite-screw", "pinocchio", "fk_rotation"].outlier is None  # rotation is intact
-    assert not result.finite_screw_agrees
+    assert not result.finite_screw_agrees and not result.ok
+    assert "outlier" in result.verdicts()["pinocchio"]
 
 
 # --------------------------------------------------------------------------

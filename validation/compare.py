@@ -10,17 +10,21 @@ Quantities (per configuration the error is the max over frames / entries):
     ``max |J_a - J_b|`` over the 6 x nv entries (rows ``(v; w)``, so metres
     per radian and radians per radian are mixed, as in every peer).
 
-Tolerances
-----------
-Between the two float64 systems (finite-screw, Pinocchio): ``1e-10`` for FK
-and ``1e-9`` for Jacobians.  Both compose a few dozen rigid transforms in
+Tolerances (the one place they are set)
+---------------------------------------
+Each system declares a *tolerance class* (``tolerance_class``, see
+``validation.adapters.base``); :data:`TOLERANCE_CLASSES` gives its numbers and
+a pair is held to the looser of its two systems' classes.
+
+``float64`` (finite-screw, Pinocchio, MuJoCo, Drake): ``1e-10`` for FK and
+``1e-9`` for Jacobians.  Each composes a few dozen rigid transforms in
 float64, so ~1e-15 per operation times lever arms of a few metres lands near
 1e-14; the tolerances leave room for long trees and near-half-turn poses
 while still catching any real modelling difference (which is >= 1e-6).
 
-A pair with pytorch-kinematics gets ``1e-5`` for every quantity.  Its parser
-rounds every URDF offset (xyz, and the quaternion it builds from rpy) to
-float32 before computing in float64.  The unit roundoff of float32 is
+``float32-parse`` (pytorch-kinematics): ``1e-5`` for every quantity.  Its
+parser rounds every URDF offset (xyz, and the quaternion it builds from rpy)
+to float32 before computing in float64.  The unit roundoff of float32 is
 ``u = 2^-24 ≈ 6e-8``, so each of ``k`` offsets moves the end by up to about
 ``u (|p_i| + |lever|)``: with ``k ≈ 10`` joints and lever arms of ``L ≈ 2 m``
 the bound is ``k u L ≈ 1.2e-6`` m, and rotations drift ``k u ≈ 6e-7`` rad.
@@ -28,9 +32,18 @@ Measured on panda: 2.3e-7 m and 2.5e-7 (Jacobian); on tiago 1.8e-7.
 ``1e-5`` is ~8x the bound and ~40x the measurement, and still 4 orders below
 any real error (a wrong axis or offset is >= 1e-3).
 
-The CLI's ``--fk-tol`` / ``--jac-tol`` replace the float64 tolerances only.
-The pytorch-kinematics tolerance is *not* scaled with them: it is set by
-that peer's float32 parse, not by how exact finite-screw is asked to be.
+The CLI's ``--fk-tol`` / ``--jac-tol`` replace the float64 numbers only; the
+``float32-parse`` class is set by that peer's parse, not by how exact
+finite-screw is asked to be.
+
+Outliers
+--------
+:func:`find_outliers`: with three or more systems, the largest group that
+agrees pairwise, if it is a strict majority and the only such group, is
+right; every system outside it is named.  Faults that need no vote (a
+non-finite value, a pose that is not rigid, a wrong shape) are found by
+:func:`check_poses` / :func:`check_array` and attributed by the harness to the
+system that returned them.
 """
 
 from __future__ import annotations
@@ -39,11 +52,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from finite_screw.model import REFERENCES  # Jacobian references, Pinocchio's meaning
+
 __all__ = [
     "QUANTITIES",
     "FK_QUANTITIES",
     "JACOBIAN_QUANTITIES",
     "FLOAT64_SYSTEMS",
+    "TOLERANCE_CLASSES",
     "FK_TOL",
     "JAC_TOL",
     "PK_TOL",
@@ -55,32 +71,66 @@ __all__ = [
     "jacobian_error",
     "summarize",
     "attribute_outliers",
+    "find_outliers",
+    "check_poses",
+    "check_array",
+    "RIGID_TOL",
 ]
 
 FK_QUANTITIES = ("fk_position", "fk_rotation")
 JACOBIAN_QUANTITIES = ("jacobian_world", "jacobian_local", "jacobian_local_world_aligned")
 QUANTITIES = FK_QUANTITIES + JACOBIAN_QUANTITIES
 
-# Systems that parse and compute in float64 end to end.
-FLOAT64_SYSTEMS = frozenset({"finite-screw", "pinocchio"})
-
 FK_TOL = 1e-10
 JAC_TOL = 1e-9
 PK_TOL = 1e-5
 
+#: Tolerance class -> quantity kind -> tolerance. Quantities of kind "fk" use
+#: the first column, every derivative ("jacobian", and later "second_order")
+#: the second.
+TOLERANCE_CLASSES = {
+    "float64": {"fk": FK_TOL, "jacobian": JAC_TOL},
+    "float32-parse": {"fk": PK_TOL, "jacobian": PK_TOL},
+}
+#: The built-in systems that parse and compute in float64 end to end.
+FLOAT64_SYSTEMS = frozenset({"finite-screw", "pinocchio", "mujoco", "drake"})
+#: How far ``R^T R`` may be from I before a pose is "not a rigid transform":
+#: far above any float32 roundoff, far below the cos(q) I of a zero axis.
+RIGID_TOL = 1e-4
+
 
 @dataclass(frozen=True)
 class Tolerances:
-    """The tolerance of each pair of systems for each quantity."""
+    """The tolerance of each pair of systems for each quantity.
 
-    fk: float = FK_TOL          # float64 pairs, FK (m and rad)
-    jacobian: float = JAC_TOL   # float64 pairs, Jacobians
-    float32_peer: float = PK_TOL  # any pair with a float32-parsing peer
+    ``classes`` maps a system name to its tolerance class; a name not in it is
+    ``float64`` when it is in :data:`FLOAT64_SYSTEMS` or declares nothing
+    else (the harness fills ``classes`` from each adapter's
+    ``tolerance_class``).
+    """
+
+    fk: float = FK_TOL          # float64 class, FK (m and rad)
+    jacobian: float = JAC_TOL   # float64 class, Jacobians
+    float32_peer: float = PK_TOL  # the float32-parse class, every quantity
+    classes: tuple = (("pytorch-kinematics", "float32-parse"),)
+
+    def class_of(self, system: str) -> str:
+        return dict(self.classes).get(system, "float64")
+
+    def table(self) -> dict:
+        """Class -> kind -> tolerance, with the CLI's overrides applied."""
+        table = {c: dict(v) for c, v in TOLERANCE_CLASSES.items()}
+        table["float64"] = {"fk": self.fk, "jacobian": self.jacobian}
+        table["float32-parse"] = {"fk": self.float32_peer, "jacobian": self.float32_peer}
+        return table
+
+    def of_kind(self, a: str, b: str, kind: str) -> float:
+        """The pair's tolerance for a quantity of ``kind`` ("fk", "jacobian"): the looser class."""
+        table = self.table()
+        return max(table[self.class_of(s)][kind] for s in (a, b))
 
     def of(self, a: str, b: str, quantity: str) -> float:
-        if a in FLOAT64_SYSTEMS and b in FLOAT64_SYSTEMS:
-            return self.fk if quantity in FK_QUANTITIES else self.jacobian
-        return self.float32_peer
+        return self.of_kind(a, b, "fk" if quantity in FK_QUANTITIES else "jacobian")
 
 
 def position_error(Ta: np.ndarray, Tb: np.ndarray) -> np.ndarray:
@@ -140,25 +190,79 @@ def summarize(errors: np.ndarray) -> Metrics:
                    worst_config=int(np.argmax(e)))
 
 
-def attribute_outliers(agrees: dict[frozenset, bool]) -> dict[frozenset, str | None]:
-    """Name the system to blame, from the agreement of the three pairs.
+def find_outliers(agrees: dict[frozenset, bool]) -> set[str]:
+    """The systems outside the unique strict-majority group that agrees pairwise.
 
-    ``agrees`` maps each pair ``frozenset({a, b})`` of one robot x quantity to
-    whether it is within tolerance.  If exactly three systems were compared,
-    one pair agrees and the two pairs with the third system both disagree,
-    the third system is the outlier: both of its pairs name it.  Every other
-    pattern (all agree, all disagree, fewer than three pairs) blames no one.
+    ``agrees`` maps each compared pair ``frozenset({a, b})`` of one robot x
+    quantity to whether it is within tolerance.  Fewer than three systems:
+    nobody can be outvoted.  Two maximal groups of the same majority size
+    (e.g. a~b, b~c, a!~c): ambiguous, nobody is named.
     """
-    out = {pair: None for pair in agrees}
-    systems = set().union(*agrees) if agrees else set()
-    if len(agrees) != 3 or len(systems) != 3:
-        return out
+    systems = sorted(set().union(*agrees)) if agrees else []
+    if len(systems) < 3:
+        return set()
+    from itertools import combinations
+
+    def agree(a, b):
+        return agrees.get(frozenset((a, b)), True)  # an uncompared pair cannot accuse
+
+    for size in range(len(systems), len(systems) // 2, -1):  # strict majority: > n / 2
+        groups = [g for g in combinations(systems, size)
+                  if all(agree(a, b) for a, b in combinations(g, 2))]
+        if len(groups) == 1:
+            return set(systems) - set(groups[0])
+        if len(groups) > 1:
+            return set()
+    return set()
+
+
+def attribute_outliers(agrees: dict[frozenset, bool]) -> dict[frozenset, str | None]:
+    """Per pair, the outlier it implicates (see :func:`find_outliers`), or None.
+
+    A pair that agrees implicates no one; a disagreeing pair names its member
+    that the majority outvoted (both, comma-separated, if both were).
+    """
+    out_set = find_outliers(agrees)
+    out = {}
     for pair, ok in agrees.items():
-        if not ok:
-            continue
-        (third,) = systems - pair
-        others = [p for p in agrees if third in p]
-        if all(not agrees[p] for p in others):
-            for p in others:
-                out[p] = third
+        named = sorted(pair & out_set)
+        out[pair] = None if ok or not named else ",".join(named)
     return out
+
+
+def check_array(x, shape: tuple, what: str) -> str | None:
+    """A fault message if ``x`` is not a finite float array of ``shape``, else None."""
+    try:
+        x = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        return f"{what}: not a float array ({exc})"
+    if x.shape != tuple(shape):
+        return f"{what}: shape {x.shape}, expected {tuple(shape)}"
+    bad = ~np.isfinite(x)
+    if bad.any():
+        return f"{what}: {int(bad.sum())} non-finite value(s)"
+    return None
+
+
+def check_poses(T, shape: tuple, frames, what: str = "fk") -> str | None:
+    """:func:`check_array`, then that every pose is a rigid transform.
+
+    ``R^T R = I`` within :data:`RIGID_TOL`, ``det R > 0`` and the last row
+    ``0 0 0 1``.  Pinocchio 4.1 reading ``<axis/>`` without ``xyz`` as a zero
+    axis returns ``cos(q) I`` as a rotation: caught here, without a vote.
+    """
+    msg = check_array(T, shape, what)
+    if msg:
+        return msg
+    T = np.asarray(T, dtype=np.float64)
+    R = T[..., :3, :3]
+    ortho = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-1, -2))
+    det = np.linalg.det(R)
+    row = np.abs(T[..., 3, :] - [0.0, 0.0, 0.0, 1.0]).max(axis=-1)
+    bad = (ortho > RIGID_TOL) | (det <= 0) | (row > RIGID_TOL)
+    if bad.any():
+        n, k = np.argwhere(bad)[0]
+        return (f"{what}: pose of frame {frames[k]!r} is not a rigid transform "
+                f"(|R^T R - I| = {ortho[n, k]:.2e}, det R = {det[n, k]:.3g}) "
+                f"at configuration {n}")
+    return None

@@ -23,15 +23,12 @@ import math
 from dataclasses import asdict, fields
 from pathlib import Path
 
-from . import compare
 from ._io import write_atomic
 from .harness import Record, Result
 
 __all__ = ["write_atomic", "write_report", "markdown", "FILES"]
 
 FILES = ("agreement.md", "agreement.csv", "agreement.json", "agreement.png")
-PAIRS = (("finite-screw", "pinocchio"), ("finite-screw", "pytorch-kinematics"),
-         ("pinocchio", "pytorch-kinematics"))
 _SHORT = {"fk_position": "FK position (m)", "fk_rotation": "FK rotation (rad)",
           "jacobian_world": "J world", "jacobian_local": "J local",
           "jacobian_local_world_aligned": "J local_world_aligned"}
@@ -57,6 +54,21 @@ def _json_safe(obj):
     return obj
 
 
+def pairs_of(result: Result) -> list[tuple[str, str]]:
+    """Every pair of the run's systems, in the order the harness compares them."""
+    systems = result.systems
+    seen = {(r.a, r.b) for r in result.records}
+    ordered = [(a, b) for i, a in enumerate(systems) for b in systems[i + 1:]]
+    return [p for p in ordered if p in seen] + sorted(seen - set(ordered))
+
+
+def _quantities(result: Result) -> list[str]:
+    from .harness import QUANTITIES
+
+    names = [q.name for q in QUANTITIES]
+    return names + sorted({r.quantity for r in result.records} - set(names))
+
+
 def _one_line(text: str, limit: int = 160) -> str:
     text = " ".join(str(text).split()).replace("|", "\\|")
     return text if len(text) <= limit else text[:limit - 3] + "..."
@@ -66,31 +78,72 @@ def _one_line(text: str, limit: int = 160) -> str:
 # Markdown
 
 
+def _matrix(result: Result, kind: str) -> list[str]:
+    """Systems x systems: worst max error over robots and quantities of ``kind``."""
+    systems = result.systems
+    lines = ["| | " + " | ".join(systems) + " |", "|---|" + "---|" * len(systems)]
+    for a in systems:
+        cells = []
+        for b in systems:
+            rs = [r for r in result.records if {r.a, r.b} == {a, b} and a != b
+                  and r.quantity.startswith(kind)]
+            if a == b:
+                cells.append("-")
+            elif not rs:
+                cells.append("")
+            else:
+                w = max(rs, key=lambda r: r.max_error / r.tolerance)
+                ok = sum(r.agrees for r in rs)
+                cells.append(f"{_num(w.max_error)} ({ok}/{len(rs)})" + ("" if ok == len(rs) else " **x**"))
+        lines.append(f"| **{a}** | " + " | ".join(cells) + " |")
+    return lines
+
+
 def markdown(result: Result) -> str:
     env = result.environment
     recs = result.records
+    quantities = _quantities(result)
+    pairs = pairs_of(result)
     lines = ["# finite-screw agreement report", ""]
 
-    fsp = result.pair()
-    fs_robots = sorted({r.robot for r in fsp})
-    bad = result.disagreements()
-    crashed = result.compute_failures()
-    if not fsp:
-        verdict = "finite-screw and Pinocchio were not compared on any robot."
-    elif result.finite_screw_agrees:
-        verdict = (f"finite-screw **agrees** with Pinocchio on all {len(fs_robots)} robots "
-                   f"both load ({len(fsp)} records, every quantity within tolerance).")
+    robots_done = sorted({r.robot for r in recs})
+    named = result.outliers()
+    if not recs:
+        verdict = "no two systems were compared on any robot."
+    elif result.ok:
+        verdict = (f"every system present agrees on all {len(robots_done)} robots compared "
+                   f"({len(recs)} records); no outlier, no fault.")
     else:
-        worst = max(bad, key=lambda r: r.max_error / r.tolerance) if bad else None
-        verdict = (f"finite-screw **disagrees** with Pinocchio: {len(bad)} record(s) over "
-                   f"tolerance on {len({r.robot for r in bad})} robot(s)"
-                   + (f", {len(crashed)} compute failure(s)" if crashed else "")
-                   + (f"; worst {worst.robot} {worst.quantity} ({worst.mimic}) "
-                      f"{worst.max_error:.2e} > {worst.tolerance:.0e}" if worst else "") + ".")
+        bits = []
+        fs_bad = [r for r in recs if "finite-screw" in (r.a, r.b) and not r.agrees]
+        if fs_bad:
+            against = sorted({r.b if r.a == "finite-screw" else r.a for r in fs_bad})
+            bits.append(f"finite-screw **disagrees** with {', '.join(against)} on "
+                        f"{len({r.robot for r in fs_bad})} robot(s)")
+        if named:
+            bits.append("outlier(s): " + ", ".join(f"**{s}**" for s in sorted(named)))
+        faults = sorted({f.system for f in result.faults()})
+        if faults:
+            bits.append("fault(s) from " + ", ".join(f"**{s}**" for s in faults))
+        bad = [r for r in recs if not r.agrees]
+        if bad:
+            w = max(bad, key=lambda r: r.max_error / r.tolerance)
+            bits.append(f"{len(bad)} record(s) over tolerance; worst {w.robot} {w.a} vs {w.b} "
+                        f"{w.quantity} ({w.mimic}) {w.max_error:.2e} > {w.tolerance:.0e}")
+        verdict = "; ".join(bits) + "."
     fs_failed = sorted({f.robot for f in result.load_failures if f.system == "finite-screw"})
     if fs_failed:
         verdict += f" finite-screw could not load: {', '.join(fs_failed)}."
-    lines += [f"**Verdict:** {verdict}", ""]
+    lines += [f"**Verdict:** {verdict}", "", "## Verdict per system", "",
+              "| system | tolerance class | verdict |", "|---|---|---|"]
+    classes = dict(env.get("tolerance_classes", {}))
+    for system, text in result.verdicts().items():
+        lines.append(f"| {system} | {classes.get(system, '')} | {_one_line(text, 400)} |")
+    lines += ["", "## Pair matrix", "",
+              "Worst max error of each pair over every robot (worst relative to its tolerance), "
+              "and (records within tolerance / records); **x**: some over tolerance.", "",
+              "FK (position m, rotation rad):", ""] + _matrix(result, "fk") + [
+              "", "Jacobians (every reference):", ""] + _matrix(result, "jacobian") + [""]
 
     lines += ["## Environment", "", "| | |", "|---|---|"]
     for k, v in env.items():
@@ -99,31 +152,34 @@ def markdown(result: Result) -> str:
     lines.append("")
 
     tol = env.get("tolerances", {})
+    table = tol.get("classes", {})
     lines += ["## Tolerances", "",
-              "| pair | FK (m, rad) | Jacobians | why |", "|---|---|---|---|",
-              f"| finite-screw vs pinocchio | {_num(tol.get('float64 pairs, FK'))} | "
-              f"{_num(tol.get('float64 pairs, Jacobian'))} | both parse and compute in float64 "
-              "(set by `--fk-tol` / `--jac-tol`) |",
-              f"| any pair with pytorch-kinematics | {_num(tol.get('pairs with pytorch-kinematics'))}"
-              f" | {_num(tol.get('pairs with pytorch-kinematics'))} | it rounds every URDF offset "
-              "to float32 (u = 6e-8) before computing in float64: ~10 joints x u x lever arms "
-              "of ~2 m bound it near 1e-6; measured ~1e-7 (panda). Not scaled by the options. |",
+              "Each system declares a tolerance class; a pair is held to the looser of its two.",
+              "", "| class | FK (m, rad) | Jacobians | why |", "|---|---|---|---|",
+              f"| float64 | {_num(table.get('float64', {}).get('fk', tol.get('float64 pairs, FK')))} | "
+              f"{_num(table.get('float64', {}).get('jacobian', tol.get('float64 pairs, Jacobian')))} | "
+              "parses and computes in float64 (set by `--fk-tol` / `--jac-tol`) |",
+              f"| float32-parse | {_num(tol.get('pairs with pytorch-kinematics'))}"
+              f" | {_num(tol.get('pairs with pytorch-kinematics'))} | rounds every URDF offset "
+              "to float32 (u = 6e-8) before computing in float64 (pytorch-kinematics): ~10 joints "
+              "x u x lever arms of ~2 m bound it near 1e-6; measured ~1e-7 (panda). Not scaled "
+              "by the options. |",
               "",
               "Per configuration the error is the max over frames (FK: distance of the origins; "
               "rotation: geodesic angle of R_a^T R_b via atan2) or over frames and entries "
               "(Jacobians, rows (v; w)). Figures are max / median / p99 over configurations.",
               "",
               "**Mimic joints.** `independent`: every system treats mimic followers as their own "
-              "DoF (all three pairs comparable). `followed`: finite-screw and Pinocchio "
-              "(`mimic=True`) drive followers from their leaders; pytorch-kinematics cannot, so "
-              "it is skipped on robots with mimic joints (see Skipped).", ""]
+              "DoF (every pair comparable). `followed`: the systems that can (finite-screw, "
+              "Pinocchio) drive followers from their leaders; the others are skipped on robots "
+              "with mimic joints (see Skipped).", ""]
 
     lines += ["## Summary per pair", "",
               "| pair | mimic | quantity | robots | agree | worst max error | at robot | tolerance |",
               "|---|---|---|---|---|---|---|---|"]
-    for a, b in PAIRS:
+    for a, b in pairs:
         for mode in ("independent", "followed"):
-            for q in compare.QUANTITIES:
+            for q in quantities:
                 rs = [r for r in recs if (r.a, r.b) == (a, b) and r.mimic == mode
                       and r.quantity == q]
                 if not rs:
@@ -137,19 +193,19 @@ def markdown(result: Result) -> str:
     lines += ["## Per robot", "",
               "Max error per quantity (`-`: not supported by a system of the pair); "
               "a cell marked **x** is over tolerance.", "",
-              "| robot | mimic | pair | configs | " + " | ".join(_SHORT[q] for q in compare.QUANTITIES)
+              "| robot | mimic | pair | configs | " + " | ".join(_SHORT.get(q, q) for q in quantities)
               + " | agrees | outlier |",
-              "|---|---|---|---|" + "---|" * len(compare.QUANTITIES) + "---|---|"]
+              "|---|---|---|---|" + "---|" * len(quantities) + "---|---|"]
     robots = sorted({r.robot for r in recs})
     for robot in robots:
         for mode in ("independent", "followed"):
-            for a, b in PAIRS:
+            for a, b in pairs:
                 rs = {r.quantity: r for r in recs if r.robot == robot and r.mimic == mode
                       and (r.a, r.b) == (a, b)}
                 if not rs:
                     continue
                 cells = []
-                for q in compare.QUANTITIES:
+                for q in quantities:
                     r = rs.get(q)
                     cells.append("-" if r is None else
                                  _num(r.max_error) + ("" if r.agrees else " **x**"))
@@ -179,7 +235,10 @@ def markdown(result: Result) -> str:
     lines.append("")
 
     lines += ["## Outliers", "",
-              "Where two systems agree and the third disagrees with both, the third is named.", ""]
+              "With three or more systems, the largest group that agrees pairwise, when it is a "
+              "strict majority and unique, is right; each system outside it is named. Faults "
+              "(non-finite values, non-rigid poses, wrong shapes) are attributed without a vote "
+              "(see Load failures, stage `fault`).", ""]
     out = sorted({(r.robot, r.mimic, r.quantity, r.outlier) for r in recs if r.outlier})
     if out:
         lines += ["| robot | mimic | quantity | outlier |", "|---|---|---|---|"]
@@ -220,17 +279,20 @@ def _write_png(result: Result, f) -> None:
     rows = sorted({(r.robot, r.mimic) for r in recs}, key=lambda x: (x[0], x[1] != "independent"))
     labels = [rb if m == "independent" else f"{rb} (followed)" for rb, m in rows]
     index = {row: i for i, row in enumerate(rows)}
-    quantities = [q for q in compare.QUANTITIES if any(r.quantity == q for r in recs)] or ["fk_position"]
-    colors = {PAIRS[0]: "tab:blue", PAIRS[1]: "tab:orange", PAIRS[2]: "tab:green"}
-    height = max(3.0, 1.2 + 0.22 * len(rows))
+    quantities = [q for q in _quantities(result) if any(r.quantity == q for r in recs)] or ["fk_position"]
+    pairs = pairs_of(result)
+    cmap = plt.get_cmap("tab10")
+    colors = {p: cmap(i % 10) for i, p in enumerate(pairs)}
+    step = 0.8 / max(len(pairs), 1)
+    height = max(3.0, 1.2 + 0.06 * len(pairs) * len(rows))
     fig, axes = plt.subplots(1, len(quantities), figsize=(3.4 * len(quantities) + 1.5, height),
                              sharey=True, squeeze=False)
     for ax, q in zip(axes[0], quantities):
-        for k, pair in enumerate(PAIRS):
+        for k, pair in enumerate(pairs):
             rs = [r for r in recs if (r.a, r.b) == pair and r.quantity == q]
             if not rs:
                 continue
-            y = [index[(r.robot, r.mimic)] + (k - 1) * 0.25 for r in rs]
+            y = [index[(r.robot, r.mimic)] - 0.4 + (k + 0.5) * step for r in rs]
             lo = [max(r.median_error, _ZERO_FLOOR) for r in rs]
             hi = [max(min(r.max_error, 1e3), _ZERO_FLOOR) for r in rs]
             p99 = [max(min(r.p99_error, 1e3), _ZERO_FLOOR) for r in rs]
@@ -244,7 +306,7 @@ def _write_png(result: Result, f) -> None:
                 ax.plot(*zip(*bad), "x", ms=7, color="red")
             ax.axvline(rs[0].tolerance, color=colors[pair], ls="--", lw=0.8)
         ax.set_xscale("log")
-        ax.set_title(_SHORT[q], fontsize=9)
+        ax.set_title(_SHORT.get(q, q), fontsize=9)
         ax.grid(True, axis="x", which="major", alpha=0.3)
         ax.tick_params(labelsize=7)
     axes[0][0].set_yticks(range(len(rows)))
@@ -254,7 +316,7 @@ def _write_png(result: Result, f) -> None:
     fig.suptitle("Error per robot: median (o), p99 (|), max (>); dashed: tolerance; red x: over "
                  f"tolerance; exact 0 drawn at {_ZERO_FLOOR:g}", fontsize=9)
     if handles:
-        fig.legend(handles, names, loc="lower center", ncol=3, fontsize=8)
+        fig.legend(handles, names, loc="lower center", ncol=min(len(handles), 4), fontsize=8)
     fig.tight_layout(rect=(0, (0.5 / height) if handles else 0, 1, 1 - 0.35 / height))
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)

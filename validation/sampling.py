@@ -2,7 +2,7 @@
 
 A comparison on uniform samples alone would miss where kinematics codes
 break: at the joint limits and at half-turns (the finite screw's quasi-vector
-``2 tan(th/2) s`` is infinite at ``th = pi``, see ``shared/THEORY.md`` (e)).
+``2 tan(th/2) s`` is infinite at ``th = pi``, see docs/conventions.md, half-turns).
 So :func:`sample` draws a mixture of regimes and records which regime each
 configuration came from:
 
@@ -21,7 +21,8 @@ configuration came from:
 Ranges: the URDF limits; ``±pi`` for continuous joints and for revolute
 joints whose limits are missing or empty (``lower >= upper``); ``±1 m`` for a
 prismatic joint without limits.  Floating and planar joints: positions in
-``±1 m``, orientation uniform on SO(3) / the circle.
+``±1 m``, orientation uniform on SO(3) / the circle; ball joints uniform on
+SO(3) (a half-turn quaternion, ``qw = 0``, in the half_turn regime).
 """
 
 from __future__ import annotations
@@ -30,14 +31,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .adapters import q_width
+from .adapters.base import q_width
 
 __all__ = ["REGIMES", "HALF_TURNS", "Samples", "joint_ranges", "sample"]
 
 REGIMES = ("zero", "limits", "half_turn", "uniform")
 
 # At and near the half-turn, from both sides.  1e-9 and 1e-12 away is where a
-# plain quasi-vector loses ~1e-7 and ~1e-4 of accuracy (THEORY.md (e)).
+# plain quasi-vector loses ~1e-7 and ~1e-4 of accuracy (docs/conventions.md).
 HALF_TURNS = np.array([np.pi, np.pi - 1e-12, np.pi - 1e-9, np.pi - 1e-6, np.pi - 1e-3])
 HALF_TURNS = np.concatenate([HALF_TURNS, -HALF_TURNS])
 
@@ -74,7 +75,7 @@ def joint_ranges(joint_types, lower, upper):
             default = np.pi
         else:  # prismatic, and the positions of floating / planar joints
             default = 1.0
-        if kind in ("continuous", "floating", "planar"):
+        if kind in ("continuous", "floating", "planar", "ball"):
             bad[:] = True  # their URDF limits do not bound a rotation
         lo[k:k + w] = np.where(bad, -default, a)
         hi[k:k + w] = np.where(bad, default, b)
@@ -136,5 +137,12 @@ def sample(joint_types, lower, upper, n: int, seed: int) -> Samples:
             quat[is_half] = np.concatenate([axis, np.zeros((n, 1))], axis=1)[is_half]
             quat[0] = [0.0, 0.0, 0.0, 1.0]
             Q[:, k + 3:k + 7] = quat
+        elif kind == "ball":  # qx qy qz qw
+            quat = _random_quaternions(rng, n)
+            axis = rng.standard_normal((n, 3))
+            axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+            quat[is_half] = np.concatenate([axis, np.zeros((n, 1))], axis=1)[is_half]
+            quat[0] = [0.0, 0.0, 0.0, 1.0]
+            Q[:, k:k + 4] = quat
         k += w
     return Samples(Q=Q, regimes=regimes, seed=seed)
