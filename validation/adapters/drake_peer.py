@@ -6,10 +6,11 @@
   expressed-in frame and the body origin as the point is Pinocchio's
   ``local_world_aligned``, with the **angular rows first**: the adapter swaps
   them into ``(v; w)``.
-- Joints are mapped by name. A URDF floating joint is a
-  ``QuaternionFloatingJoint``: ``q = [qw qx qy qz x y z]``, ``v = [w v]`` of
-  the child in the parent frame, re-expressed here in the child's axes (the
-  canonical convention). A planar joint's translational velocity is in its
+- Joints are mapped by name. Drake ignores a URDF floating joint and floats
+  its child with a ``QuaternionFloatingJoint`` named after the child body:
+  ``q = [qw qx qy qz x y z]`` is the child's pose in the world (the URDF
+  joint's origin is folded in here), ``v = [w v]`` in world axes,
+  re-expressed here in the child's axes (the canonical convention). A planar joint's translational velocity is in its
   parent-side frame ``F``, rotated here into the child's.
 - Mimic joints: Drake's continuous plant does not drive followers, so in
   ``followed`` mode a robot with mimic joints is skipped; in ``independent``
@@ -27,7 +28,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from .base import (REFERENCES, Adapter, Unsupported, file_format, from_local_world_aligned,
-                   import_peer, urdf_kinematics_xml, urdf_mimic_joints)
+                   import_peer, matrix_to_quat_wxyz, quat_xyzw_to_matrix, urdf_joint_origins,
+                   urdf_kinematics_xml, urdf_mimic_joints)
 
 __all__ = ["DrakeAdapter"]
 
@@ -68,6 +70,12 @@ class DrakeAdapter(Adapter):
             plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(roots[0]))
         plant.Finalize()
         self.context = plant.CreateDefaultContext()
+        # Drake ignores a URDF floating joint and floats its child with a joint of
+        # the child's name: map it back to the URDF joint, whose origin is then in q.
+        floating = {j.find("child").get("link"): j.get("name") for j in urdf.findall("joint")
+                    if j.get("type") == "floating" and j.find("child") is not None}
+        self._origin = {}
+        origins = urdf_joint_origins(urdf_path)
         self._joints, native = {}, {}
         for k in range(plant.num_joints()):
             joint = plant.get_joint(self._tree.JointIndex(k))
@@ -78,8 +86,12 @@ class DrakeAdapter(Adapter):
                 raise Unsupported(f"drake joint {joint.name()!r} of type {joint.type_name()}")
             if kind == "revolute" and types.get(joint.name()) == "continuous":
                 kind = "continuous"
-            native[joint.name()] = kind
-            self._joints[joint.name()] = joint
+            name = joint.name()
+            if kind == "floating" and name not in types and joint.child_body().name() in floating:
+                name = floating[joint.child_body().name()]
+                self._origin[name] = origins.get(name, np.eye(4))
+            native[name] = kind
+            self._joints[name] = joint
         self._adopt_order(native, joint_names)
         self._bodies = {}
         for k in range(plant.num_bodies()):
@@ -101,10 +113,11 @@ class DrakeAdapter(Adapter):
         for n, kind in zip(self.joint_names, self.joint_types):
             s, k = self._joints[n].position_start(), self._q0[n]
             if kind == "floating":  # canonical x y z qx qy qz qw -> qw qx qy qz x y z
-                quat = q[k + 3:k + 7] / np.linalg.norm(q[k + 3:k + 7])
-                out[s] = quat[3]
-                out[s + 1:s + 4] = quat[:3]
-                out[s + 4:s + 7] = q[k:k + 3]
+                T = np.eye(4)
+                T[:3, :3], T[:3, 3] = quat_xyzw_to_matrix(q[k + 3:k + 7]), q[k:k + 3]
+                T = self._origin.get(n, np.eye(4)) @ T
+                out[s:s + 4] = matrix_to_quat_wxyz(T[:3, :3])
+                out[s + 4:s + 7] = T[:3, 3]
             elif kind == "planar":
                 out[s:s + 3] = q[k:k + 3]
             else:

@@ -16,7 +16,9 @@ What MuJoCo does differently and how this adapter reconciles it
   and its linear velocity is in world axes (angular in the body's). A ball
   joint's ``qpos`` is ``[qw qx qy qz]``, velocity in the body's axes.
 - A URDF planar joint becomes three joints ``NAME_TX``, ``NAME_TY``,
-  ``NAME_RZ``; a continuous joint one unlimited hinge.
+  ``NAME_RZ``, the slides along the plane's fixed axes (the canonical
+  ``vx vy`` are in the child's axes: rotated by ``theta`` here); a continuous
+  joint one unlimited hinge.
 - Mimic joints become equality constraints, which do not move kinematics:
   followers are independent, so in ``followed`` mode a robot with mimic joints
   is skipped.
@@ -163,8 +165,8 @@ class MujocoAdapter(Adapter):
         return out
 
     def _columns(self):
-        """Canonical v column -> MuJoCo dof, and the free-joint blocks to re-express."""
-        m, cols, free = self.model, [], []
+        """Canonical v column -> MuJoCo dof, and the free / planar blocks to re-express."""
+        m, cols, free, planar = self.model, [], [], []
         for n, kind in zip(self.joint_names, self.joint_types):
             parts = self._parts[n]
             adr = [int(m.jnt_dofadr[i]) for i in parts]
@@ -174,8 +176,10 @@ class MujocoAdapter(Adapter):
             elif kind == "ball":
                 cols += list(range(adr[0], adr[0] + 3))
             else:
+                if kind == "planar":
+                    planar.append((len(cols), self._q0[n] + 2))
                 cols += adr
-        return np.array(cols, dtype=int), free
+        return np.array(cols, dtype=int), free, planar
 
     def jacobian(self, Q, frame, reference):
         Q = self._check_Q(Q)
@@ -184,7 +188,7 @@ class MujocoAdapter(Adapter):
         mj, m, d = self._mj, self.model, self.data
         b = self._body(frame)
         out = np.zeros((Q.shape[0], 6, self.nv))
-        cols, free = self._columns()
+        cols, free, planar = self._columns()
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
         for n, q in enumerate(Q):
             self._forward(q)
@@ -199,5 +203,10 @@ class MujocoAdapter(Adapter):
                 # body's: J_canonical = J_mj @ R_body on those columns.
                 R = d.xmat[m.jnt_bodyid[i]].reshape(3, 3)
                 J[:, c:c + 3] = J[:, c:c + 3] @ R
+            for c, k in planar:
+                # _TX / _TY slide along the plane's fixed axes; the canonical (vx, vy)
+                # are in the child's axes, turned by theta: J_canonical = J_mj @ R(theta).
+                ct, st = np.cos(q[k]), np.sin(q[k])
+                J[:, c:c + 2] = J[:, c:c + 2] @ np.array([[ct, -st], [st, ct]])
             out[n] = from_local_world_aligned(J, T, reference)
         return out
