@@ -227,7 +227,7 @@ class _Reader:
             except OSError as e:
                 raise self.error(child, f"cannot read {path}: {e.strerror or e}") from None
             sub = self.load(data, path)
-            if sub.tag != "mujoco":
+            if sub.tag not in ("mujoco", "mujocoinclude"):  # MuJoCo accepts the old <mujocoinclude>
                 raise MJCFError(f"{_xml.where(sub, path)}: an included file's root must be <mujoco>")
             self.expand_includes(sub, os.path.dirname(path), stack + (real,))
             element.remove(child)
