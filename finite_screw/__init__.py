@@ -1,6 +1,15 @@
 """finite-screw: robot kinematics with the algebra of finite screws.
 
-Conventions (stated once, here and in the README):
+The layers, bottom up (docs/model.md): ``errors``; the algebra (``screw``:
+:class:`FiniteScrew` and the triangle product, ``algebra``); ``model``
+(:data:`KINDS`, :class:`KinematicTree`, :class:`Model`, :func:`build_model`);
+``settings``; the readers (``finite_screw.io``); the evaluators
+(``finite_screw.evaluators``: numpy, numba, torch); :class:`Robot`; then the
+front ends (``robots``, ``torch_backend``, ``compat``, ``cli``) and the harness
+``finite_screw.validation``. Importing this package needs numpy alone.
+
+Conventions (stated once, here and in the README; derived in
+docs/conventions.md, docs/chains.md and docs/jacobians.md):
 
 - Instantaneous screws (twists) are ``(w; v)``, angular part first, in the
   fixed (space) frame; ``v`` is the velocity of the body point at the origin

@@ -45,7 +45,7 @@ def _quasi_vector(S) -> np.ndarray:
 def twist_from_rate(S, S_dot) -> np.ndarray:
     """The spatial twist ``(w; v)`` of a moving finite screw ``S(t)`` with rate ``S_dot``.
 
-    The derivative law away from the identity (THEORY.md (c), generalising
+    The derivative law away from the identity (docs/conventions.md, "The adjoint", generalising
     Eq. 4-6): ``hat(twist) = (I - hat(S)/2)^-1 hat(S_dot) (I + hat(S)/2)^-1``.
     At ``S = 0`` it is ``S_dot`` itself (Eq. 5-6). ``S`` is a quasi-vector
     ``(..., 6)`` or a FiniteScrew (which must not be a half-turn).
@@ -65,7 +65,7 @@ def twist_from_rate(S, S_dot) -> np.ndarray:
 
 def rate_from_twist(S, twist) -> np.ndarray:
     """The inverse of ``twist_from_rate``: the rate ``S_dot`` that moves ``S``
-    with the spatial twist ``(w; v)`` (THEORY.md (c)):
+    with the spatial twist ``(w; v)`` (docs/conventions.md, "The adjoint"):
 
         da = w - a x w / 2 + (a.w) a / 4,   db = (I - [a]/2)(v + w x b / 2)
     """

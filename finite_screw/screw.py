@@ -10,7 +10,7 @@ triangle product (Eq. 13), its identity is 0 and its inverse is -S (Eq. 27-28).
 
 The quasi-vector is infinite at half-turns (theta = pi), and near them it
 loses ``4 eps / (pi - theta)`` of accuracy. ``FiniteScrew`` therefore stores
-the homogeneous form of THEORY.md (e): ``H = (w, a, c, b)`` in R^8 with
+the homogeneous form of docs/conventions.md ("Half-turns"): ``H = (w, a, c, b)`` in R^8 with
 ``S = (a; b) / w``. ``H`` is a unit dual quaternion in scaled coordinates
 (real part ``(w, a/2)``, dual part ``(c, b/2)``), the triangle product is
 bilinear in it, and nothing divides by ``w`` except the ``vector`` view.
@@ -202,7 +202,7 @@ class FiniteScrew:
         return np.concatenate([h[..., 1:4], h[..., 5:8]], axis=-1) / w
 
     def as_matrix(self) -> np.ndarray:
-        """The 4x4 transform, ``(..., 4, 4)`` (THEORY.md (e), ``H -> T``)."""
+        """The 4x4 transform, ``(..., 4, 4)`` (docs/conventions.md, ``H -> T``)."""
         w, a, c, b = _split(self.homogeneous)
         n2 = (w**2 + dot(a, a)[..., None] / 4)[..., None]
         A = skew(a)
@@ -297,7 +297,7 @@ class FiniteScrew:
     def adjoint(self, twist) -> np.ndarray:
         """Move a twist ``(w; v)`` by this displacement: ``(R w; R v + p x R w)``.
 
-        Equivalently ``d/de [(-S) △ e twist △ S]`` at ``e = 0`` (THEORY.md (c)).
+        Equivalently ``d/de [(-S) △ e twist △ S]`` at ``e = 0`` (docs/conventions.md, "The adjoint").
         """
         twist = as_float_array(twist, "twist", (6,))
         T = self.as_matrix()
@@ -332,7 +332,7 @@ def _split(h: np.ndarray):
 
 
 def _product(h1: np.ndarray, h2: np.ndarray) -> np.ndarray:
-    """Homogeneous triangle product, ``h1`` applied first (THEORY.md (e))."""
+    """Homogeneous triangle product, ``h1`` applied first (docs/conventions.md, "Half-turns")."""
     w1, a1, c1, b1 = _split(h1)
     w2, a2, c2, b2 = _split(h2)
     w = w1 * w2 - dot(a1, a2)[..., None] / 4
