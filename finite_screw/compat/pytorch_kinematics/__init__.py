@@ -44,6 +44,8 @@ and tests/test_compat_pk_*.py):
   joint or frame name, a target batch that does not match.
 - ``quaternion_from_euler`` and ``quaternion_slerp`` do not modify their
   inputs (pytorch-kinematics writes into them).
+- ``Transform3d.inverse()`` (and so ``transform_normals``) inverts any affine
+  matrix; pytorch-kinematics transposes the linear part, wrong after ``scale()``.
 - ``SerialChain(chain, ...)`` keeps the chain's dtype and device unless told.
 - IK: ``PseudoInverseIK`` runs finite-screw's solver (:mod:`finite_screw.ik`):
   the same damped least-squares step, joint limits respected at every step

@@ -11,6 +11,8 @@ maps ``p`` to ``p @ R^T + t``; ``a.compose(b)`` is the matrix ``a @ b``
 
 Differences on purpose (tests/test_compat_pk_transforms.py): bad shapes
 raise finite-screw's InvalidInputError (a ValueError) naming the argument;
+``inverse()`` (and so ``transform_normals``) inverts any affine matrix
+(pytorch-kinematics transposes the linear part, wrong after ``scale()``);
 ``Transform3d(matrix=M)`` copies nothing and keeps M's dtype, as
 pytorch-kinematics does; ``Rotate`` checks orthogonality with a warning,
 as pytorch-kinematics does.
@@ -138,10 +140,12 @@ class Transform3d:
         return Transform3d._wrap(M)
 
     def _get_matrix_inverse(self) -> torch.Tensor:
-        """The rigid inverse ``[R^T | -R^T t]`` (exact; subclasses with scale override it)."""
+        """The affine inverse ``[A^-1 | -A^-1 t]``: any invertible linear part
+        (pytorch-kinematics takes ``A^T``, which is wrong once ``scale()`` has
+        been composed in)."""
         M = self._matrix
-        Rt = M[:, :3, :3].transpose(1, 2)
-        top = torch.cat([Rt, -Rt @ M[:, :3, 3:]], -1)
+        Ainv = torch.linalg.inv(M[:, :3, :3])
+        top = torch.cat([Ainv, -Ainv @ M[:, :3, 3:]], -1)
         return torch.cat([top, M[:, 3:, :]], 1)
 
     def inverse(self, invert_composed: bool = False) -> "Transform3d":
