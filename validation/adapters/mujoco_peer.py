@@ -57,7 +57,13 @@ class MujocoAdapter(Adapter):
             self.model = mujoco.MjModel.from_xml_string(urdf_kinematics_xml(path, mujoco=True))
             self._origin = urdf_joint_origins(path)
         elif fmt == "mjcf":
-            self.model = mujoco.MjModel.from_xml_path(str(path))
+            # MuJoCo's own format, as it is; only a moving body without mass (a
+            # kinematics-only file) gets the placeholder inertia MuJoCo insists on.
+            spec = mujoco.MjSpec.from_file(str(path))
+            for body in spec.bodies:
+                if body.name != "world" and body.mass == 0:
+                    body.mass, body.inertia, body.explicitinertial = 1.0, [1e-3] * 3, True
+            self.model = spec.compile()
         else:
             raise Unsupported(f"mujoco reads URDF and MJCF, not {fmt}")
         m = self.model
