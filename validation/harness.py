@@ -295,7 +295,7 @@ class Result:
                     f"{f.robot} ({f.stage}) {' '.join(f.error.split())[:100]}" for f in faults[:3]))
             if not parts:
                 if recs:
-                    bad = [r for r in recs if not r.agrees]
+                    bad = [r for r in recs if not r.agrees and not r.outlier]  # unexplained
                     parts.append(f"agrees with the majority on all {len(robots)} robot(s) compared"
                                  if not bad else f"{len(bad)} record(s) over tolerance, not attributed "
                                  "(no majority)")
