@@ -43,6 +43,7 @@ LAYERS = {
     "finite_screw.torch_backend": 7,
     "finite_screw.compat": 7,
     "finite_screw.cli": 7,
+    "finite_screw.ik": 7,
     "finite_screw.validation": 8,
 }
 
@@ -162,7 +163,10 @@ def _front_door(m: str, t: str) -> bool:
 
 
 def _layer(module: str) -> float:
-    best = max((p for p in LAYERS if module == p or module.startswith(p + ".")), key=len)
+    """The layer of ``module``: its longest prefix in LAYERS. The package's own
+    ``__init__`` ("finite_screw") matches only itself, so that a new module
+    must be placed in LAYERS by hand (ValueError otherwise)."""
+    best = max((p for p in LAYERS if module == p or (p != PACKAGE and module.startswith(p + "."))), key=len)
     return LAYERS[best]
 
 
@@ -171,8 +175,13 @@ def _layer(module: str) -> float:
 
 def test_every_module_is_parsed_and_placed():
     assert "finite_screw.evaluators.numpy" in MODULES and "finite_screw.validation.harness" in MODULES
+    unplaced = []
     for m in MODULES:
-        _layer(m)  # raises when a module is in no layer
+        try:
+            _layer(m)
+        except ValueError:
+            unplaced.append(m)
+    assert not unplaced, f"modules in no layer (add them to LAYERS): {unplaced}"
 
 
 def test_no_cycle():
