@@ -276,6 +276,42 @@ class TorchRobot:
     def _jacobian_and_pose(self, qT: torch.Tensor, f: int, reference: str):
         return self.jacobian_and_pose(qT.t(), f, reference)
 
+    # ------------------------------------------------------------------ velocity, acceleration, Hessian
+    # Robot's second-order family over tensors (finite_screw/evaluators/torch_second_order.py,
+    # docs/second_order.md): torch ops only, differentiable to any order.
+
+    def frame_velocity(self, q, v, frame, reference: str = "world") -> torch.Tensor:
+        """``J(q) @ v``, ``(..., 6)``, ``(linear; angular)`` in ``reference``."""
+        from .evaluators import torch_second_order as so
+
+        q, v = so.check(self, reference, q=q, v=v)
+        return (self.jacobian(q, frame, reference) @ v[..., None])[..., 0]
+
+    def jacobian_time_variation(self, q, v, frame, reference: str = "world") -> torch.Tensor:
+        """``d/dt J(q(t))`` at velocity ``v``, ``(..., 6, nv)`` (Robot.jacobian_time_variation)."""
+        from .evaluators import torch_second_order as so
+
+        tp = so.plan(self.model, frame, self.dtype, self.device)
+        q, v = so.check(self, reference, q=q, v=v)
+        return so.jacobian_time_variation(self.model, q, v, frame, reference, tp)
+
+    def frame_acceleration(self, q, v, a, frame, reference: str = "world",
+                           classical: bool = False) -> torch.Tensor:
+        """The frame's spatial (or ``classical``) acceleration, ``(..., 6)`` (Robot.frame_acceleration)."""
+        from .evaluators import torch_second_order as so
+
+        tp = so.plan(self.model, frame, self.dtype, self.device)
+        q, v, a = so.check(self, reference, q=q, v=v, a=a)
+        return so.frame_acceleration(self.model, q, v, a, frame, reference, bool(classical), tp)
+
+    def kinematic_hessian(self, q, frame, reference: str = "world") -> torch.Tensor:
+        """``H[..., i, j, k] = d J[..., i, j] / d q_k``, ``(..., 6, nv, nv)`` (Robot.kinematic_hessian)."""
+        from .evaluators import torch_second_order as so
+
+        tp = so.plan(self.model, frame, self.dtype, self.device)
+        (q,) = so.check(self, reference, q=q)
+        return so.kinematic_hessian(self.model, q, frame, reference, tp)
+
 
 class _FastFK(torch.autograd.Function):
     """The compiled FK, ``q (B, nq) -> T (B, K, 4, 4)``, with the exact
