@@ -215,6 +215,9 @@ class TorchModel:
         e = np.zeros((8, 1))
         e[0] = 1.0
         self.identity = torch.tensor(e, **kw)
+        self.last_row = torch.zeros(16, **kw)  # a pose's last row (0, 0, 0, 1), row-major
+        self.last_row[15] = 1.0
+        self.frame_last_row = torch.cat([self.last_row, torch.zeros(6, **kw)])
 
         self.multi: dict[int, dict] = {}
         for i in np.flatnonzero(self.multi_mask):
@@ -230,11 +233,17 @@ class TorchModel:
                 vw=torch.tensor(np.concatenate(vw, 1), **kw),
                 nb=len(wv))
 
+        # ancestors[n, m]: m is n or above it (masks a whole-tree plan's columns to one node's).
+        self.ancestors = torch.tensor(model.ancestors, **kw)
         self._plans: dict = {}
         self.all_nodes = tuple(range(N))
+        self.plan(self.all_nodes)  # built now: a traced call without its own plan uses it
 
     def plan(self, nodes: tuple) -> "Plan":
-        """The (cached) plan for ``nodes`` (a tuple of node indices)."""
+        """The (cached) plan for ``nodes`` (a tuple of node indices). Under
+        ``torch.compile`` a plan that is not cached cannot be built (its
+        schedule is read off numpy arrays): callers fall back on the
+        whole-tree plan (:meth:`_traced_plan`)."""
         plan = self._plans.get(nodes)
         if plan is None:
             plan = Plan(self, nodes)
@@ -244,13 +253,25 @@ class TorchModel:
 
     # ------------------------------------------------------------------ evaluation; qT is (nq, B)
 
+    def _traced_plan(self, nodes: tuple):
+        """``(plan, rows of nodes, pose forms of nodes, whole)``: the cached plan,
+        or under ``torch.compile`` without one the whole tree's (``whole`` True)."""
+        plan = self._plans.get(nodes)
+        if plan is None and torch.compiler.is_compiling():
+            whole = self._plans[self.all_nodes]
+            rows = [whole.target_row_list[n] for n in nodes]
+            return whole, rows, self.pose[list(nodes)], True
+        plan = self.plan(nodes) if plan is None else plan
+        return plan, plan.target_row_list, plan.pose_forms, False
+
     def poses(self, qT: torch.Tensor, nodes: tuple) -> torch.Tensor:
         """``T_world_node`` of ``nodes``, frame-major ``(n, B, 4, 4)``, each node contiguous."""
-        plan = self.plan(nodes)
-        H = plan.chain(qT).index_select(0, plan.target_rows)  # (n, 8, B)
-        T = torch.bmm(monomials(H).transpose(1, 2), plan.pose_forms)  # (n, B, 16)
+        plan, rows, forms, whole = self._traced_plan(nodes)
+        H = plan.chain(qT)
+        H = H.index_select(0, torch.tensor(rows, device=H.device)) if whole else H.index_select(0, plan.target_rows)
+        T = torch.bmm(monomials(H).transpose(1, 2), forms)  # (n, B, 16)
         # The last row (0, 0, 0, 1), exact; out of place, for torch.func.
-        T = T + plan.last_row
+        T = T + self.last_row
         return T.view(T.shape[0], T.shape[1], 4, 4)
 
     def finite_screws(self, qT: torch.Tensor, nodes: tuple) -> torch.Tensor:
@@ -267,13 +288,18 @@ class TorchModel:
 
     def jacobian_and_pose(self, qT: torch.Tensor, node: int, reference: str):
         """``(J (B, 6, nv), T_world_node (B, 4, 4))``."""
-        plan = self.plan((node,))
+        plan, rows, forms, whole = self._traced_plan((node,))
         H = plan.chain(qT)
         X = monomials(H)  # (rows, 32, B)
-        Y = X[plan.target_row_list[0]].t() @ plan.frame_form  # (B, 22)
-        Y = Y + plan.frame_last_row
+        # The pose (16 columns) and the origin rolled twice, (p_y, p_z, p_x)
+        # and (p_z, p_x, p_y), for the cross product w x p.
+        P = forms[0]
+        Y = X[rows[0]].t() @ torch.cat([P, P[:, [7, 11, 3]], P[:, [11, 3, 7]]], 1)  # (B, 22)
+        Y = Y + self.frame_last_row
         T = Y[:, :16].view(-1, 4, 4)
         cols, vcols = self._columns(plan, H, X, wv=False)  # (n, B, 12): v, w, w rolled twice
+        if whole:  # only the joints between the node and the root move it
+            cols = cols * self.ancestors[node].index_select(0, plan.column_nodes)[:, None, None]
         v, w = cols[..., :3], cols[..., 3:6]
         if reference != "world":
             # The frame origin's velocity v + w x p (docs/jacobians.md).
@@ -364,9 +390,6 @@ class Plan:
         self.target_rows = torch.tensor([row_of(src[n]) for n in nodes], **ikw)
         self.target_row_list = [row_of(src[n]) for n in nodes]
         self.pose_forms = tm.pose[list(nodes)]  # (n, 32, 16)
-        last = torch.zeros(16, **kw)
-        last[15] = 1.0
-        self.last_row = last
         # Each moving node's parent row: its nearest moving strict ancestor.
         self.parent_row = {i: row_of(src[model.parent[i]] if model.parent[i] >= 0 else -1) for i in links}
 
@@ -416,12 +439,8 @@ class Plan:
         vc = None if vcols == list(range(model.nv)) else torch.tensor(vcols, **ikw)
         self.columns = {wv: (prow, (tm.col_wv if wv else tm.col_vw)[one] if one else None, multi_nodes, vc)
                         for wv in (True, False)}
-        if len(nodes) == 1:
-            # The pose (16 columns) and the origin rolled twice, (p_y, p_z, p_x)
-            # and (p_z, p_x, p_y), for the cross product w x p.
-            P = self.pose_forms[0]
-            self.frame_form = torch.cat([P, P[:, [7, 11, 3]], P[:, [11, 3, 7]]], 1)
-            self.frame_last_row = torch.cat([last, torch.zeros(6, **kw)])
+        # The node of each compact column, in order.
+        self.column_nodes = torch.tensor(one + [i for i in multi_nodes for _ in range(tm.multi[i]["nb"])], **ikw)
 
     def chain(self, qT: torch.Tensor) -> torch.Tensor:
         """The stack of ``H_chain`` (unnormalised), ``(1 + n, 8, B)``; ``qT`` is ``(nq, B)``."""
