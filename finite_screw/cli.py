@@ -18,6 +18,14 @@ agreement.md and does not change the exit status.
 
 Heavy modules (the peers, matplotlib, tqdm) are imported only by the
 subcommand that needs them, so ``finite-screw list`` stays fast.
+
+On an install without an extra (``pip install finite-screw``: numpy alone),
+every command that needs what is missing (example-robot-data for registry
+names, the peers and matplotlib for ``validate``, the harness's peers for
+``bench``) prints the install advice and exits 2, as a usage error;
+``validate`` checks its modules before any work, so that no report is left
+half-written. ``bench`` skips a suite whose module is not part of this
+install, and refuses one whose module cannot import.
 """
 
 from __future__ import annotations
