@@ -371,8 +371,39 @@ BAD = {
     "xacro leftover": (urdf(L2 + joint("j", "a", "b", inner='<origin xyz="0 0 ${len}"/>')), ["joint 'j' <origin xyz>", "xacro"]),
     "bad limit": (urdf(L2 + joint("j", "a", "b", inner='<limit lower="-1" upper="one"/>')), ["joint 'j' <limit upper>", "'one'"]),
     "nan limit": (urdf(L2 + joint("j", "a", "b", inner='<limit lower="nan" upper="1"/>')), ["joint 'j' <limit lower>", "NaN"]),
-    "inverted limit": (urdf(L2 + joint("j", "a", "b", inner='<limit lower="1" upper="-1"/>')), ["joint 'j'", "above upper"]),
+    "axis without xyz": (urdf(L2 + joint("j", "a", "b", inner="<axis/>")), ["joint 'j'", "<axis> has no xyz"]),
+    "overflowing origin": (urdf(L2 + joint("j", "a", "b", inner='<origin xyz="1e308 0 0"/>')),
+                           ["joint 'j' <origin xyz>", "overflow"]),
+    "overflowing mimic": (
+        urdf(links("a", "b", "c") + joint("r", "a", "b") + joint("j", "b", "c", inner='<mimic joint="r" multiplier="1e300"/>')),
+        ["joint 'j' <mimic multiplier>", "overflow"],
+    ),
+    "doctype": ('<?xml version="1.0"?><!DOCTYPE r [<!ENTITY e "x">]>' + urdf(L2), ["DOCTYPE"]),
+    "external entity": ('<!DOCTYPE r [<!ENTITY e SYSTEM "file:///etc/passwd">]><robot name="&e;"/>', ["DOCTYPE"]),
 }
+
+
+def test_inverted_limit_loads_unlimited_with_a_warning():
+    """lower > upper means "no limit" in some simulators' files; MuJoCo loads it so."""
+    text = urdf(L2 + joint("j", "a", "b", inner='<limit lower="1" upper="-1"/>'))
+    with pytest.warns(UserWarning, match=r"<string>: joint 'j': <limit> lower 1.0 is above upper -1.0; read as unlimited"):
+        j = parse_urdf(text).joint("j")
+    assert (j.type, j.lower, j.upper) == ("revolute", -math.inf, math.inf)
+
+
+@pytest.mark.parametrize("lead", ["\n", "\n\n  ", "<!-- generated -->\n", "\n<!-- a -->\n<!-- b -->"])
+@pytest.mark.parametrize("encoding", ["UTF-8", "ISO-8859-1"])
+def test_xml_declaration_after_blank_line_or_comment(lead, encoding):
+    body = urdf(L2 + joint("j", "a", "b", inner='<origin xyz="1 2 3"/>'), name="r\u00e9")
+    text = (lead + f'<?xml version="1.0" encoding="{encoding}"?>\n' + body).encode(encoding)
+    model = parse_urdf(text)
+    assert model.name == "r\u00e9"
+    np.testing.assert_array_equal(model.joint("j").origin[:3, 3], [1, 2, 3])
+
+
+def test_axis_without_xyz_on_fixed_joint_is_ignored():
+    j = parse_urdf(urdf(L2 + joint("j", "a", "b", "fixed", "<axis/>"))).joint("j")
+    np.testing.assert_array_equal(j.axis, [1, 0, 0])
 
 
 @pytest.mark.parametrize("case", list(BAD), ids=list(BAD))

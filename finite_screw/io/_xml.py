@@ -56,7 +56,7 @@ def _late_declaration(data: bytes) -> tuple[bytes, bool]:
     decl = match.group(0)
     enc = _ENCODING.search(decl)
     body = data[: match.start()] + b"\n" * decl.count(b"\n") + data[match.end():]
-    if enc is not None and enc.group(1).lower().replace("_", "-") not in (b"utf-8", b"utf8", b"us-ascii", b"ascii"):
+    if enc is not None and enc.group(1).lower().replace(b"_", b"-") not in (b"utf-8", b"utf8", b"us-ascii", b"ascii"):
         try:
             body = body.decode(enc.group(1).decode()).encode("utf-8")
         except (LookupError, UnicodeDecodeError):

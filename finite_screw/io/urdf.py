@@ -17,7 +17,17 @@ returned.
 
 A few choices where URDF is silent or real files are sloppy:
 
-- A missing ``<origin>`` is the identity, a missing ``<axis>`` is ``1 0 0``.
+- The XML is read by ``finite_screw.io._xml``: no DOCTYPE or entities; an
+  XML declaration after a blank line or a comment is accepted (expat alone
+  refuses it).
+- A missing ``<origin>`` is the identity, a missing ``<axis>`` is ``1 0 0``;
+  an ``<axis/>`` without ``xyz`` on a joint that moves along it is refused
+  (the spec requires ``xyz`` there, and MuJoCo refuses it too).
+- A ``<limit>`` whose ``lower`` is above ``upper`` (some simulators' files
+  mean "no limit") loads as unlimited, with a warning naming the joint, as
+  MuJoCo does.
+- Numbers above 1e150 in magnitude (``_xml.MAX_ABS``) are refused: the
+  screw products would overflow.
 - Axes are normalised; a zero axis is an error on a joint that moves along
   it, and is replaced by ``1 0 0`` on ``fixed``/``floating`` joints, which
   ignore it (many exported files write ``0 0 0`` there).
@@ -46,6 +56,7 @@ import numpy as np
 
 from ..errors import InvalidInputError, NotFoundError, URDFError
 from ..model import Joint, KinematicTree, Mimic
+from . import _xml
 
 #: The URDF reader's result type: the model layer's tree (kept under its old name).
 URDFModel = KinematicTree
@@ -152,11 +163,13 @@ def _read(source) -> tuple[ET.Element, str]:
 
 
 def _parse_xml(text, label: str) -> ET.Element:
+    # The shared hardened parser: no DOCTYPE or entities; an XML declaration
+    # after a blank line or a comment is accepted (see the module docstring).
     try:
-        return ET.fromstring(text)
-    except ET.ParseError as e:
-        # str(e) reads like "mismatched tag: line 7, column 4".
-        raise URDFError(f"{label}: malformed XML: {e}") from None
+        return _xml.parse(text, label)[0]
+    except ValueError as e:
+        # reads like "malformed XML: mismatched tag: line 7, column 4".
+        raise URDFError(f"{label}: {e}") from None
 
 
 def _floats(ctx: _Context, where: str, text: str | None, n: int, default) -> np.ndarray:
@@ -173,6 +186,9 @@ def _floats(ctx: _Context, where: str, text: str | None, n: int, default) -> np.
         raise ctx.error(where, f"expected {n} numbers, got {len(values)} in {text!r}")
     if not np.all(np.isfinite(values)):
         raise ctx.error(where, f"non-finite number in {text!r}")
+    if np.any(np.abs(values) > _xml.MAX_ABS):
+        raise ctx.error(where, f"{text!r} has a value above {_xml.MAX_ABS:g} in magnitude "
+                               "(it would overflow the screw products)")
     return values
 
 
@@ -187,6 +203,8 @@ def _float(ctx: _Context, where: str, text: str | None, default):
         raise ctx.error(where, f"{text!r} is not a number{hint}") from None
     if math.isnan(value):
         raise ctx.error(where, "NaN is not allowed")
+    if math.isfinite(value) and abs(value) > _xml.MAX_ABS:
+        raise ctx.error(where, f"{text!r} is above {_xml.MAX_ABS:g} in magnitude (it would overflow the screw products)")
     return value
 
 
@@ -218,6 +236,10 @@ def _parse_joint(ctx: _Context, element: ET.Element, index: int, ns: str) -> Joi
 
     axis_el = element.find(ns + "axis")
     axis_text = axis_el.get("xyz") if axis_el is not None else None
+    if axis_el is not None and axis_text is None and jtype in _USES_AXIS:
+        # The spec's default 1 0 0 is for a missing <axis>; an <axis/> without
+        # xyz is a mistake whose intent is unknown (MuJoCo refuses it too).
+        raise ctx.error(where, '<axis> has no xyz="..." (a missing <axis> means 1 0 0; an empty one is refused)')
     axis = _floats(ctx, f"{where} <axis xyz>", axis_text, 3, (1.0, 0.0, 0.0))
     norm = float(np.linalg.norm(axis))
     if norm < 1e-12:
@@ -235,7 +257,11 @@ def _parse_joint(ctx: _Context, element: ET.Element, index: int, ns: str) -> Joi
         lower = _float(ctx, f"{where} <limit lower>", lget("lower"), 0.0)
         upper = _float(ctx, f"{where} <limit upper>", lget("upper"), 0.0)
         if lower > upper:
-            raise ctx.error(where, f"<limit> lower {lower} is above upper {upper}")
+            # Some simulators' files write lower > upper for "no limit";
+            # MuJoCo and Pinocchio load them. So do we, unlimited, and say so.
+            warnings.warn(f"{ctx.label}: joint {name!r}: <limit> lower {lower} is above upper {upper}; "
+                          "read as unlimited", stacklevel=3)
+            lower, upper = -math.inf, math.inf
     else:
         lower, upper = -math.inf, math.inf
 
