@@ -133,7 +133,7 @@ def test_reproduces_the_numpy_model(case, shape):
 
 @pytest.mark.parametrize("case", ["panda", "tree_all_types", "a1_floating"])
 def test_finite_screws_are_normalised_and_give_the_pose(case):
-    """``w^2 + |a|^2/4 = 1``, ``w c + a.b/4 = 0`` and THEORY.md (e)'s H -> T
+    """``w^2 + |a|^2/4 = 1``, ``w c + a.b/4 = 0`` and docs/conventions.md's H -> T
     (written out here) times the home pose is the FK."""
     robot, tr = model(case), torch_model(case)
     Q = configs(case, 8, "special")
@@ -149,7 +149,7 @@ def test_finite_screws_are_normalised_and_give_the_pose(case):
     p = (w[..., None] * b - c[..., None] * a + 0.5 * np.cross(a, b)) / n2[..., 0]
     T = np.zeros(R.shape[:-2] + (4, 4))
     T[..., :3, :3], T[..., :3, 3], T[..., 3, 3] = R, p, 1.0
-    assert max_err(T @ robot.link_M, reference_fk_batch(case, Q)) < 1e-12
+    assert max_err(T @ robot.model.M[robot.model.frame_node], reference_fk_batch(case, Q)) < 1e-12
 
 
 def reference_fk_batch(case, Q):
@@ -333,3 +333,65 @@ def test_bad_input_raises_our_errors():
     q = np.zeros(floating.nq)  # a zero quaternion
     with pytest.raises(InvalidInputError, match="quaternion"):
         tfl.forward_kinematics(q)
+
+
+# --------------------------------------------------------------------------
+# What a reader hands over beyond URDF: hidden nodes, ball joints, ref, axis points
+# --------------------------------------------------------------------------
+
+# The model layer's hand-written tree and its 4x4-product reference (tests/test_model.py).
+from test_model import _random_q, _reference_poses, _tree  # noqa: E402
+
+from robot_utils import integrate, twists_from_derivative  # noqa: E402
+
+
+@lru_cache(maxsize=None)
+def toy(mimic):
+    t = _tree()
+    r = Robot.from_tree(t, mimic=mimic)
+    return r, t, TorchRobot(r, device="cpu")
+
+
+@pytest.mark.parametrize("regime", ["uniform", "near_identity", "half_turn"])
+@pytest.mark.parametrize("mimic", [True, False], ids=["mimic", "independent"])
+def test_model_kinds_fk_against_4x4_products(mimic, regime):
+    """Hidden nodes (frames only in the output), a ball joint about a point,
+    a floating joint, an axis through a point, ref: every frame, and a subset."""
+    robot, tree, tr = toy(mimic)
+    Q = _random_q(robot, np.random.default_rng(21), regime, (4,))
+    T = tr.forward_kinematics(torch.as_tensor(Q)).numpy()
+    assert T.shape == (4, len(robot.frame_names), 4, 4)
+    sub = ["e", "tip", "d"]
+    Ts = tr.forward_kinematics(torch.as_tensor(Q), sub).numpy()
+    for k in range(4):
+        ref = _reference_poses(robot, tree, Q[k], mimic)
+        assert max_err(T[k], np.stack([ref[f] for f in robot.frame_names])) < 1e-12, (regime, k)
+        assert max_err(Ts[k], np.stack([ref[f] for f in sub])) < 1e-12, (regime, k)
+
+
+@pytest.mark.parametrize("reference", REFERENCES)
+@pytest.mark.parametrize("mimic", [True, False], ids=["mimic", "independent"])
+def test_model_kinds_jacobian_against_central_differences(mimic, reference):
+    robot, tree, tr = toy(mimic)
+    e = 1e-6
+    for q in _random_q(robot, np.random.default_rng(22), "half_turn", (2,)):
+        ref_T = _reference_poses(robot, tree, q, mimic)
+        for frame in ("b", "tip", "d", "e"):
+            J, T = tr.jacobian_and_pose(torch.as_tensor(q), frame, reference)
+            assert max_err(T, ref_T[frame]) < 1e-12
+            fd = np.zeros((6, robot.nv))
+            for k in range(robot.nv):
+                dv = e * np.eye(robot.nv)[k]
+                Tp = _reference_poses(robot, tree, integrate(robot, q, dv), mimic)[frame]
+                Tm = _reference_poses(robot, tree, integrate(robot, q, -dv), mimic)[frame]
+                fd[:, k] = twists_from_derivative((Tp - Tm) / (2 * e), ref_T[frame])[reference]
+            assert np.abs(J.numpy() - fd).max() <= FD_RTOL * max(1.0, np.abs(fd).max()), (frame, reference)
+
+
+def test_model_kinds_zero_quaternion_refused():
+    robot, _, tr = toy(True)
+    q = robot.neutral.copy()
+    jb = next(j for j in robot.joints if j.name == "jb")
+    q[jb.q_slice] = 0.0
+    with pytest.raises(InvalidInputError, match="'jb'.*quaternion"):
+        tr.forward_kinematics(q)
