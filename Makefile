@@ -22,11 +22,12 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 # The main job: every example-robot-data robot, >= 1000 configurations each,
-# against Pinocchio and pytorch-kinematics (results/agreement.*), the group
+# against every peer (Pinocchio, pytorch-kinematics, MuJoCo, Drake; every pair,
+# in 2 worker processes) (results/agreement.*), the group
 # laws over 1e5 random screws, the float32 error of the torch backend, the
 # per-robot sweep tests, and the README summary of all of it.
 validate: $(STAMP)
-	$(FS) validate --robots all --configs 1000 --out results
+	$(FS) validate --robots all --configs 1000 --peers pinocchio,pytorch-kinematics,mujoco,drake --jobs 2 --out results
 	$(PY) -m finite_screw.validation.core_residuals --cases 100000 --seed 0 --out results
 	$(PY) -m finite_screw.validation.float32_error --out results
 	$(PY) -m pytest -q -m sweep
