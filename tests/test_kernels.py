@@ -1,20 +1,23 @@
-"""The compiled fast path (finite_screw/_kernels.py, issue #5).
+"""The compiled evaluator (finite_screw/evaluators/numba.py).
 
-The kernels must agree with the readable numpy path of robot.py to 1e-13
-(FK and every Jacobian reference), on a default subset of robots (a serial
-arm with a mimic finger, a tree with continuous joints and mimic, a legged
-tree on a floating base, the hand-written tree with every joint type, a
-seeded random tree) and, marked ``sweep``, on every example-robot-data robot
-the parser loads. Independent references on top: the 4x4 product of URDF
-origins and Rodrigues' formula (``robot_utils.reference_fk``), central
-differences of FK for the Jacobian, and libm for the polynomial sine/cosine.
-The input checks, the backend choice, the memory limit, the chunked
-streaming, ``out=``, the streaming-store writer of large results, a
-400-joint chain (no renormalising along the chain) and pickling are tested
-on the fast path too, and the benchmark once as a smoke run. No timing is asserted here (``validation/bench.py``
-measures it). Runtime: ~7 s with numba's on-disk cache warm (the first run
-after a change to _kernels.py compiles the kernels once, ~18 s); the sweep
-(``-m sweep``, 136 cases) ~20 s.
+The kernels must agree with the readable numpy evaluator to 1e-13 (FK and
+every Jacobian reference), on a default subset of robots (a serial arm with a
+mimic finger, a tree with continuous joints and mimic, a legged tree on a
+floating base, the hand-written tree with every URDF joint type, a seeded
+random tree, and a model with hidden nodes, a ball joint, axis points and
+``ref``) and, marked ``sweep``, on every example-robot-data robot the parser
+loads. Independent references on top: the 4x4 product of URDF origins and
+Rodrigues' formula (``robot_utils.reference_fk``), central differences of FK
+for the Jacobian, and libm for the polynomial sine/cosine. The variants the
+core benchmark times beside the default (``blocks=False``, ``sincos="libm"``,
+``stream=False``) compute the same. The input checks, the backend choice, the
+memory limit, the chunked streaming, ``out=``, the streaming-store writer of
+large results, a 400-joint chain (no renormalising along the chain) and
+pickling are tested on the compiled path too, and the benchmark once as a
+smoke run. Threads: tests/test_threads.py. No timing is asserted here
+(``validation/bench.py`` measures it). The first run after a change to the
+evaluator compiles the kernels once (a minute or two on a loaded machine);
+numba's on-disk cache serves later runs.
 """
 
 from __future__ import annotations
@@ -29,19 +32,27 @@ import numpy as np
 import pytest
 
 import finite_screw.settings
-from finite_screw import Robot, _kernels, robots
+from finite_screw import Robot, iter_chunks, robots
 from finite_screw.errors import FrameNotFoundError, InvalidInputError
+from finite_screw.settings import BACKEND_ENV, DEFAULT_MAX_BYTES, MAX_BYTES_ENV, numba_available
 
 from robot_utils import (ALL_ROBOTS, FD_RTOL, fd_jacobians, neutral_q, random_tree_urdf, read_tree,
                          reference_fk, sample_q, some_frames)
 
-needs_numba = pytest.mark.skipif(not _kernels.AVAILABLE, reason="numba is not installed ('finite-screw[fast]')")
+AVAILABLE = numba_available()
+if AVAILABLE:
+    from finite_screw.evaluators import numba as kernels
+    from finite_screw.evaluators.numba import LANES, PARALLEL_MIN_BATCH, SINCOS_LIMIT
+else:  # pragma: no cover - depends on the install; the numba tests skip
+    kernels, LANES, PARALLEL_MIN_BATCH, SINCOS_LIMIT = None, 32, 64, 1e5
+
+needs_numba = pytest.mark.skipif(not AVAILABLE, reason="numba is not installed ('finite-screw[fast]')")
 
 #: Agreement of the kernels with the numpy path (the issue's bound).
 TOL = 1e-13
 REFERENCES = ("world", "local", "local_world_aligned")
 #: More than PARALLEL_MIN_BATCH and not a multiple of LANES: the threaded path with a short last block.
-BIG = 2 * _kernels.PARALLEL_MIN_BATCH + 3
+BIG = 2 * PARALLEL_MIN_BATCH + 3
 
 
 # --------------------------------------------------------------------------
@@ -208,9 +219,8 @@ def test_batch_shapes(shape):
 
 
 @needs_numba
-@pytest.mark.parametrize("B", [1, 2, _kernels.LANES - 1, _kernels.LANES, _kernels.LANES + 1,
-                               _kernels.PARALLEL_MIN_BATCH - 1, _kernels.PARALLEL_MIN_BATCH,
-                               _kernels.LANES * 3 + 1, 300])
+@pytest.mark.parametrize("B", [1, 2, 7, 8, LANES - 1, LANES, LANES + 1, PARALLEL_MIN_BATCH - 1,
+                               PARALLEL_MIN_BATCH, LANES * 3 + 1, 300])
 def test_every_batch_size_and_block_boundary(B):
     """Serial and threaded branches, full and short blocks, and the lean path
     of single configurations, all against the numpy path."""
@@ -260,10 +270,10 @@ def test_sincos_against_libm():
         np.arange(-64, 65) * (math.pi / 4),  # the reduction's boundaries
         np.nextafter(np.arange(-16, 17) * (math.pi / 4), np.inf),
         [0.0, -0.0, 1e-300, -1e-300, 5e-324, 1e-8, -1e-8],
-        np.random.default_rng(0).uniform(-_kernels.SINCOS_LIMIT, _kernels.SINCOS_LIMIT, 20000),
+        np.random.default_rng(0).uniform(-SINCOS_LIMIT, SINCOS_LIMIT, 20000),
     ])
-    sin = np.array([_kernels._sincos(float(v))[0] for v in x])
-    cos = np.array([_kernels._sincos(float(v))[1] for v in x])
+    sin = np.array([kernels._sincos(float(v))[0] for v in x])
+    cos = np.array([kernels._sincos(float(v))[1] for v in x])
     ref_sin = np.array([math.sin(v) for v in x])
     ref_cos = np.array([math.cos(v) for v in x])
     # Within about an ulp of libm, absolutely and (sin near 0) relatively.
@@ -273,6 +283,81 @@ def test_sincos_against_libm():
     assert np.all(np.abs(sin[small] - ref_sin[small]) <= 2.3e-16 * np.abs(ref_sin[small]))
 
 
+@needs_numba
+@pytest.mark.parametrize("variant", [dict(blocks=False), dict(sincos="libm"), dict(stream=False)], ids=str)
+@pytest.mark.parametrize("case", ("panda", "a1:floating", "tree_all_types"))
+def test_benchmark_variants_agree_with_numpy_path(case, variant):
+    """The plain variants the core bench times beside the default (one
+    complication off each) compute what the numpy path computes."""
+    from finite_screw.evaluators.numba import NumbaEvaluator
+
+    robot, tree, _, _ = load(case)
+    ev = NumbaEvaluator(robot.model, **variant)
+    Q = configurations(robot, tree, BIG, "special")
+    assert np.abs(ev.forward_kinematics(Q) - numpy_fk(robot, Q)).max() <= TOL
+    assert np.abs(ev.forward_kinematics(Q[0]) - numpy_fk(robot, Q[0])).max() <= TOL
+    frame = robot.frame_names[-1]
+    for reference in REFERENCES:
+        J_ref = robot.jacobian(Q, frame, reference, backend="numpy")
+        assert np.abs(ev.jacobian(Q, frame, reference) - J_ref).max() <= TOL
+        assert np.abs(ev.jacobian(Q[1], frame, reference) - J_ref[1]).max() <= TOL
+
+
+def test_unknown_sincos_variant_is_refused():
+    if not AVAILABLE:
+        pytest.skip("numba is not installed")
+    from finite_screw.evaluators.numba import NumbaEvaluator
+
+    with pytest.raises(InvalidInputError, match="sincos"):
+        NumbaEvaluator(_fresh_panda().model, sincos="fast")
+
+
+@needs_numba
+@pytest.mark.parametrize("mimic", [True, False], ids=["mimic-followed", "mimic-independent"])
+@pytest.mark.parametrize("regime", ["uniform", "near_identity", "half_turn"])
+def test_hidden_nodes_ball_joint_axis_points_and_ref(mimic, regime):
+    """A model beyond URDF (tests/test_model.py's toy: a hidden node, a ball
+    joint about a point, a floating joint with its own neutral, ``ref`` on
+    revolute, prismatic and mimic joints): FK against 4x4 products, FK and
+    every Jacobian against the numpy path, at every batch path (one
+    configuration, serial, lane blocks, threaded)."""
+    from test_model import _random_q, _reference_poses, _tree
+
+    tree = _tree()
+    robot = Robot.from_tree(tree, mimic=mimic)
+    Q = _random_q(robot, np.random.default_rng(5), regime, (BIG,))
+    T = robot.forward_kinematics(Q, backend="numba")
+    for n in (0, 1, BIG - 1):
+        ref = _reference_poses(robot, tree, Q[n], mimic)
+        for f, name in enumerate(robot.frame_names):
+            assert np.abs(T[n, f] - ref[name]).max() <= 5e-14, (name, n)
+    for B in (1, 3, 9, BIG):
+        assert np.abs(robot.forward_kinematics(Q[:B], backend="numba") - numpy_fk(robot, Q[:B])).max() <= TOL
+        for frame in robot.frame_names:
+            for reference in REFERENCES:
+                J = robot.jacobian(Q[:B], frame, reference, backend="numba")
+                err = np.abs(J - robot.jacobian(Q[:B], frame, reference, backend="numpy")).max()
+                assert err <= TOL, (B, frame, reference, err)
+    J = robot.jacobian(Q[0], "d", "local", backend="numba")
+    assert np.abs(J - robot.jacobian(Q[0], "d", "local", backend="numpy")).max() <= TOL
+
+
+@needs_numba
+@pytest.mark.parametrize("batched", [False, True])
+def test_zero_ball_quaternion_raises_like_numpy_path(batched):
+    from test_model import _tree
+
+    robot = Robot.from_tree(_tree())
+    q = np.array(robot.neutral)
+    q[[j for j in robot.joints if j.name == "jb"][0].q_slice] = 0.0
+    if batched:
+        q = np.stack([robot.neutral] * 20 + [q])
+    for call in (lambda b: robot.forward_kinematics(q, backend=b),
+                 lambda b: robot.jacobian(q, "d", "world", backend=b)):
+        fast, ref = _error(lambda: call("numba")), _error(lambda: call("numpy"))
+        assert "ball joint's quaternion" in fast and fast == ref
+
+
 # --------------------------------------------------------------------------
 # frames=
 # --------------------------------------------------------------------------
@@ -280,7 +365,7 @@ def test_sincos_against_libm():
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_frames_subset(backend):
-    if backend == "numba" and not _kernels.AVAILABLE:
+    if backend == "numba" and not AVAILABLE:
         pytest.skip("numba is not installed")
     robot, tree, _, _ = load("tree_all_types")
     Q = configurations(robot, tree, 5, "uniform")
@@ -412,27 +497,27 @@ def test_bad_backend_argument():
 
 @pytest.mark.parametrize("env", ["numpy", "numba", "auto", ""])
 def test_environment_variable_picks_the_auto_backend(monkeypatch, env):
-    if env == "numba" and not _kernels.AVAILABLE:
+    if env == "numba" and not AVAILABLE:
         pytest.skip("numba is not installed")
-    monkeypatch.setenv(_kernels.BACKEND_ENV, env)
+    monkeypatch.setenv(BACKEND_ENV, env)
     robot = _fresh_panda()
     q = neutral_q(robot)
     T = robot.forward_kinematics(q)  # backend="auto"
     picked_numba = robot.evaluator("auto").name == "numba"  # what "auto" bound
-    assert picked_numba == (env == "numba" or (env in ("auto", "") and _kernels.AVAILABLE))
+    assert picked_numba == (env == "numba" or (env in ("auto", "") and AVAILABLE))
     assert np.abs(T - numpy_fk(robot, q)).max() <= TOL
 
 
 def test_bad_environment_variable(monkeypatch):
-    monkeypatch.setenv(_kernels.BACKEND_ENV, "fortran")
+    monkeypatch.setenv(BACKEND_ENV, "fortran")
     robot = _fresh_panda()
-    with pytest.raises(InvalidInputError, match=_kernels.BACKEND_ENV):
+    with pytest.raises(InvalidInputError, match=BACKEND_ENV):
         robot.forward_kinematics(neutral_q(robot))
 
 
 def test_numba_backend_without_numba(monkeypatch):
     monkeypatch.setattr(finite_screw.settings, "numba_available", lambda: False)
-    monkeypatch.delenv(_kernels.BACKEND_ENV, raising=False)
+    monkeypatch.delenv(BACKEND_ENV, raising=False)
     robot = _fresh_panda()
     q = neutral_q(robot)
     with pytest.raises(ImportError, match=r"finite-screw\[fast\]"):
@@ -468,8 +553,7 @@ def test_core_imports_and_runs_without_numba():
         sys.modules["numba"] = None  # makes `import numba` raise ImportError
         import numpy as np
         import finite_screw
-        from finite_screw import Robot, robots, _kernels
-        assert not _kernels.AVAILABLE
+        from finite_screw import Robot, robots
         robot = Robot.from_urdf(robots.test_urdf_path("planar_2r"))
         T = robot.forward_kinematics(np.zeros(robot.nq))
         assert T.shape == (len(robot.frame_names), 4, 4)
@@ -493,11 +577,11 @@ def test_core_imports_and_runs_without_numba():
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_memory_limit_names_the_bytes(monkeypatch, backend):
-    if backend == "numba" and not _kernels.AVAILABLE:
+    if backend == "numba" and not AVAILABLE:
         pytest.skip("numba is not installed")
     robot = _fresh_panda()
     F = len(robot.frame_names)
-    monkeypatch.setenv(_kernels.MAX_BYTES_ENV, str(4 * 2**20))
+    monkeypatch.setenv(MAX_BYTES_ENV, str(4 * 2**20))
     fits = (4 * 2**20) // (F * 128)
     q = np.broadcast_to(neutral_q(robot), (fits, robot.nq))  # a view: no memory
     assert robot.forward_kinematics(q, backend=backend).shape == (fits, F, 4, 4)
@@ -518,7 +602,7 @@ def test_streaming_stores_write_the_same_result(monkeypatch, case):
     """Results of ``STREAM_MIN_BYTES`` or more take the streaming writer;
     forced on every size here (threaded and short last blocks, a frame
     subset, one configuration), it writes what the numpy path computes."""
-    monkeypatch.setattr(_kernels, "STREAM_MIN_BYTES", 0)
+    monkeypatch.setattr(kernels, "STREAM_MIN_BYTES", 0)
     robot, tree, _, _ = load(case)
     Q = configurations(robot, tree, BIG, "special")
     ref = numpy_fk(robot, Q)
@@ -532,7 +616,7 @@ def test_streaming_stores_write_the_same_result(monkeypatch, case):
 def test_a_large_result_streams():
     """A panda batch above ``STREAM_MIN_BYTES`` (the default threshold)."""
     robot, tree, _, _ = load("panda")
-    B = _kernels.STREAM_MIN_BYTES // (len(robot.frame_names) * 128) + 37
+    B = kernels.STREAM_MIN_BYTES // (len(robot.frame_names) * 128) + 37
     Q = configurations(robot, tree, B, "uniform")
     assert np.abs(robot.forward_kinematics(Q, backend="numba") - numpy_fk(robot, Q)).max() <= TOL
 
@@ -541,25 +625,29 @@ def test_a_large_result_streams():
 def test_which_results_stream(monkeypatch):
     """The documented choice: streaming stores from ``STREAM_MIN_BYTES`` up,
     into our own arrays only below ``FRESH_PAGES_BYTES``, into ``out=`` at
-    any size above the minimum. (Speed is the benchmark's business.)"""
+    any size above the minimum; never with ``stream=False``. (Speed is the
+    benchmark's business.)"""
+    from finite_screw.evaluators.numba import NumbaEvaluator
+
     robot = _fresh_panda()
-    compiled = _kernels.bind(robot, "numba")
     seen = []
-    kernel = compiled._fk_batch
+    for name in ("_fk_serial", "_fk_parallel"):
+        kernel = getattr(kernels, name)
 
-    def spy(Q, plan, P, out, stream):
-        seen.append(stream)
-        return kernel(Q, plan, P, out, stream)
+        def spy(Q, m, out, mode, kernel=kernel):
+            seen.append(mode & kernels._STREAM)
+            return kernel(Q, m, out, mode)
 
-    monkeypatch.setattr(compiled, "_fk_batch", spy)
+        monkeypatch.setattr(kernels, name, spy)
     per = len(robot.frame_names) * 128
-    for nbytes, use_out, expected in [(2**20, False, 0), (_kernels.STREAM_MIN_BYTES, False, 1),
-                                      (_kernels.FRESH_PAGES_BYTES + per, False, 0),
-                                      (_kernels.FRESH_PAGES_BYTES + per, True, 1), (2**20, True, 0)]:
-        q = np.zeros((-(-nbytes // per), robot.nq))
-        out = np.empty((q.shape[0], len(robot.frame_names), 4, 4)) if use_out else None
-        robot.forward_kinematics(q, backend="numba", out=out)
-        assert seen[-1] == expected, (nbytes, use_out)
+    for ev, stream in ((robot.evaluator("numba"), True), (NumbaEvaluator(robot.model, stream=False), False)):
+        for nbytes, use_out, expected in [(2**20, False, 0), (kernels.STREAM_MIN_BYTES, False, 1),
+                                          (kernels.FRESH_PAGES_BYTES + per, False, 0),
+                                          (kernels.FRESH_PAGES_BYTES + per, True, 1), (2**20, True, 0)]:
+            q = np.zeros((-(-nbytes // per), robot.nq))
+            out = np.empty((q.shape[0], len(robot.frame_names), 4, 4)) if use_out else None
+            ev.forward_kinematics(q, None, out)
+            assert seen[-1] == (expected if stream else 0), (nbytes, use_out, stream)
 
 
 # --------------------------------------------------------------------------
@@ -573,7 +661,7 @@ def test_out_receives_the_result(backend, shape):
     """``out=`` returns ``out`` itself holding what the call without it
     returns, for FK (all frames, and a subset with a repeat) and every
     Jacobian reference; the numpy path is the reference (1e-13)."""
-    if backend == "numba" and not _kernels.AVAILABLE:
+    if backend == "numba" and not AVAILABLE:
         pytest.skip("numba is not installed")
     robot, tree, _, _ = load("tree_all_types")
     Q = configurations(robot, tree, max(1, math.prod(shape)), "uniform").reshape(shape + (robot.nq,))
@@ -594,7 +682,7 @@ def test_out_receives_the_result(backend, shape):
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_out_reused_across_calls(backend):
     """One array reused: each call overwrites it completely (no stale values)."""
-    if backend == "numba" and not _kernels.AVAILABLE:
+    if backend == "numba" and not AVAILABLE:
         pytest.skip("numba is not installed")
     robot, tree, _, _ = load("panda")
     out = np.empty((BIG, len(robot.frame_names), 4, 4))
@@ -606,7 +694,7 @@ def test_out_reused_across_calls(backend):
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_bad_out_is_refused_by_name(backend):
-    if backend == "numba" and not _kernels.AVAILABLE:
+    if backend == "numba" and not AVAILABLE:
         pytest.skip("numba is not installed")
     robot = _fresh_panda()
     F, q = len(robot.frame_names), np.zeros((4, robot.nq))
@@ -637,11 +725,11 @@ def test_bad_out_is_refused_by_name(backend):
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_out_is_not_held_to_the_memory_limit(monkeypatch, backend):
     """The limit guards allocations of ours; ``out`` is the caller's."""
-    if backend == "numba" and not _kernels.AVAILABLE:
+    if backend == "numba" and not AVAILABLE:
         pytest.skip("numba is not installed")
     robot = _fresh_panda()
     F = len(robot.frame_names)
-    monkeypatch.setenv(_kernels.MAX_BYTES_ENV, str(2**20))
+    monkeypatch.setenv(MAX_BYTES_ENV, str(2**20))
     q = np.zeros((2 * 2**20 // (F * 128), robot.nq))
     _error(lambda: robot.forward_kinematics(q, backend=backend))
     out = np.empty((q.shape[0], F, 4, 4))
@@ -650,19 +738,19 @@ def test_out_is_not_held_to_the_memory_limit(monkeypatch, backend):
 
 
 def test_default_memory_limit_refuses_a_million_configurations_of_a_big_tree(monkeypatch):
-    monkeypatch.delenv(_kernels.MAX_BYTES_ENV, raising=False)
+    monkeypatch.delenv(MAX_BYTES_ENV, raising=False)
     robot, _, _, _ = load("random_tree")
     q = np.broadcast_to(neutral_q(robot), (3_000_000, robot.nq))
     need = 3_000_000 * len(robot.frame_names) * 128
-    assert need > _kernels.DEFAULT_MAX_BYTES
+    assert need > DEFAULT_MAX_BYTES
     assert str(need) in _error(lambda: robot.forward_kinematics(q))
 
 
 def test_bad_memory_limit_variable(monkeypatch):
-    monkeypatch.setenv(_kernels.MAX_BYTES_ENV, "lots")
+    monkeypatch.setenv(MAX_BYTES_ENV, "lots")
     robot = _fresh_panda()
     q = np.broadcast_to(neutral_q(robot), (10_000, robot.nq))
-    with pytest.raises(InvalidInputError, match=_kernels.MAX_BYTES_ENV):
+    with pytest.raises(InvalidInputError, match=MAX_BYTES_ENV):
         robot.forward_kinematics(q)
 
 
@@ -671,13 +759,13 @@ def test_iter_chunks_streams_the_same_result(chunk):
     robot, tree, _, _ = load("tree_all_types")
     Q = configurations(robot, tree, 130, "special").reshape(13, 10, robot.nq)
     T_ref = numpy_fk(robot, Q).reshape(130, len(robot.frame_names), 4, 4)
-    starts, parts = zip(*_kernels.iter_chunks(robot.forward_kinematics, Q, chunk=chunk))
+    starts, parts = zip(*iter_chunks(robot.forward_kinematics, Q, chunk=chunk))
     assert list(starts) == list(range(0, 130, chunk))
     assert np.abs(np.concatenate(parts) - T_ref).max() <= TOL
     J_ref = robot.jacobian(Q, "sled", "local", backend="numpy").reshape(130, 6, robot.nv)
-    parts = [J for _, J in _kernels.iter_chunks(robot.jacobian, Q, chunk=chunk, frame="sled", reference="local")]
+    parts = [J for _, J in iter_chunks(robot.jacobian, Q, chunk=chunk, frame="sled", reference="local")]
     assert np.abs(np.concatenate(parts) - J_ref).max() <= TOL
-    frames = [T for _, T in _kernels.iter_chunks(robot.forward_kinematics, Q, chunk=chunk, frames=["tool"])]
+    frames = [T for _, T in iter_chunks(robot.forward_kinematics, Q, chunk=chunk, frames=["tool"])]
     assert np.abs(np.concatenate(frames) - T_ref[:, [robot.frame_index("tool")]]).max() <= TOL
 
 
@@ -685,7 +773,7 @@ def test_iter_chunks_streams_the_same_result(chunk):
 def test_iter_chunks_refuses_a_bad_chunk(chunk):
     robot = _fresh_panda()
     with pytest.raises(InvalidInputError, match="chunk"):
-        next(_kernels.iter_chunks(robot.forward_kinematics, np.zeros((3, robot.nq)), chunk=chunk))
+        next(iter_chunks(robot.forward_kinematics, np.zeros((3, robot.nq)), chunk=chunk))
 
 
 # --------------------------------------------------------------------------
@@ -694,23 +782,31 @@ def test_iter_chunks_refuses_a_bad_chunk(chunk):
 
 
 def test_bench_writes_its_reports(tmp_path, monkeypatch):
-    pytest.importorskip("matplotlib")
+    """A smoke run of the core suite (tiny sizes, two repeats): every section
+    writes rows with positive ratios, targets are checked, the output speaks
+    of targets and ratios (no issue numbers), and the writes are atomic."""
+    pytest.importorskip("pinocchio")
     from finite_screw.validation import bench
 
-    monkeypatch.setattr(bench, "POINT_S", 0.002)  # a smoke run: a few ms per point
-    monkeypatch.setattr(bench, "_memory_check", lambda: {"case": "skipped", "limit_bytes": 0, "result": "skipped"})
-    args = type("Args", (), {"robots": "ur5", "batch": "1,3", "quantities": "fk,jacobian", "out": str(tmp_path)})()
+    for name, value in (("BLOCK_S", 1e-4), ("PAIR_S", 0.0), ("LARGE", 300), ("LOOP_CAP", 40),
+                        ("TORCH_BATCH", 20)):
+        monkeypatch.setattr(bench, name, value)
+    monkeypatch.setattr(bench, "COMPLICATIONS", (("lane blocks (LANES=32)", {"blocks": False}, "fk", 64, False),
+                                                 ("streaming stores", {"stream": False}, "fk", 64, True)))
+    args = type("Args", (), {"robots": "ur5", "batch": "1,3", "quantities": "fk,jacobian", "core_repeats": 2,
+                             "out": str(tmp_path)})()
     assert bench.main(args) == 0
     report = json.loads((tmp_path / "benchmark.json").read_text())
-    systems = {r["system"] for r in report["results"]}
-    assert bench.OURS in systems or not _kernels.AVAILABLE
-    assert {"finite-screw (numpy)"} <= systems
-    assert {(r["quantity"], r["batch"]) for r in report["results"]} == {(q, b) for q in ("fk", "jacobian") for b in (1, 3)}
-    assert all(r["per_config_s"] > 0 and r["repeats"] >= 3 for r in report["results"])
+    rows = report["rows"]
+    sections = {r["section"] for r in rows}
+    assert {"small batches", "batch 1e4"} <= sections
+    assert "complications" in sections or not AVAILABLE
+    small = {(r["quantity"], r["batch"]) for r in rows if r["section"] == "small batches"}
+    assert small == {(q, b) for q in ("fk", "jacobian") for b in ("(nq,)", "(1, nq)", "(3, nq)")}
+    assert all(r["ratio"] > 0 and r["a_us"] > 0 and r["b_us"] > 0 and r["repeats"] >= 2 for r in rows)
+    assert all(r["status"] in ("PASS", "FAIL") for r in rows if "need" in r)
     env = report["environment"]
     assert env["cpu"] and env["seed"] == bench.SEED and env["versions"]["numpy"] == np.__version__
-    assert "numba_threads" in env["threads"] or not _kernels.AVAILABLE
     md = (tmp_path / "benchmark.md").read_text()
-    assert "## Targets (issue #5)" in md and "## ur5: FK, all link frames" in md
-    assert (tmp_path / "benchmark.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "## Small batches" in md and "write floor" in md and "issue" not in md.lower() and "#5" not in md
     assert not list(tmp_path.glob(".*tmp*"))  # the atomic writes left no temporary file
