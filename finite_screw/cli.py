@@ -281,15 +281,20 @@ _PEER_MODULES = {"pinocchio": "pinocchio", "pytorch-kinematics": "pytorch_kinema
 
 
 def _missing_modules(args) -> list[str]:
-    """The modules of the validation extra that ``args.command`` will need and
-    cannot find: ``validate`` needs its peers and matplotlib (for the report)."""
+    """The modules that ``args.command`` cannot run without and cannot find:
+    ``validate`` needs matplotlib (for the report) and at least one of the
+    built-in peers it names. A missing peer beside an installed one is the
+    harness's business: it records a load failure naming the extra."""
     import importlib.util
 
     if args.command != "validate":
         return []
+    missing = [] if importlib.util.find_spec("matplotlib") else ["matplotlib"]
     peers = [p.strip() for p in str(getattr(args, "peers", "")).split(",") if p.strip()]
-    needed = ["matplotlib"] + [_PEER_MODULES[p] for p in peers if p in _PEER_MODULES]
-    return [m for m in needed if importlib.util.find_spec(m) is None]
+    built_in = [_PEER_MODULES[p] for p in peers if p in _PEER_MODULES]
+    if built_in and len(built_in) == len(peers) and not any(importlib.util.find_spec(m) for m in built_in):
+        missing += built_in  # nothing installed to compare against
+    return missing
 
 
 def main(argv=None) -> int:

@@ -136,6 +136,20 @@ def test_validate_checks_its_modules_before_any_work(monkeypatch, capsys, tmp_pa
     assert not out.exists()
 
 
+def test_validate_needs_one_installed_peer_not_all(monkeypatch, capsys):
+    import importlib.util
+
+    import finite_screw.cli as cli
+
+    real = importlib.util.find_spec
+    absent = {"pydrake", "mujoco"}
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name in absent else real(name, *a))
+    args = cli.build_parser().parse_args(["validate", "--peers", "pinocchio,drake,mujoco"])
+    assert cli._missing_modules(args) == []  # pinocchio is there: the harness records the others
+    args = cli.build_parser().parse_args(["validate", "--peers", "drake,mujoco"])
+    assert cli._missing_modules(args) == ["pydrake", "mujoco"]
+
+
 def test_bench_skips_a_suite_that_is_not_there_and_refuses_one_that_cannot_import(monkeypatch, capsys):
     import finite_screw.cli as cli
 
