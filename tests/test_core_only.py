@@ -294,6 +294,29 @@ def test_jacobian_is_the_derivative_of_the_4x4_product(evaluated, backend, urdf,
                 assert np.abs(J[:, vi] - col).max() < 1e-8, (reference, kind, qi)
 
 
+_MJCF = """<mujoco><worldbody><body name="upper" pos="0 0 0.5"><joint name="j1" type="hinge" axis="0 0 1"/>
+<body name="lower" pos="1 0 0"><joint name="j2" type="hinge" axis="0 1 0"/>
+<site name="tip" pos="0.5 0 0"/></body></body></worldbody></mujoco>"""
+
+
+def test_an_mjcf_loads_and_evaluates_without_extras(core):
+    """The MJCF reader is standard library too: a two-hinge arm, FK of its tip against the product by hand."""
+    out = _ok(core(f"""
+        import json, sys
+        import finite_screw
+        robot = finite_screw.Robot.from_mjcf({_MJCF!r})
+        T = robot.forward_kinematics([0.4, -0.7])
+        print(json.dumps({{"frames": list(robot.frame_names), "T": T.tolist(),
+                           "numba": "numba" in sys.modules}}))
+    """))
+    got = json.loads(out)
+    assert got["numba"] is False
+    T_tip = np.array(got["T"])[got["frames"].index("tip")]
+    Rz = _T(_axis_angle([0, 0, 1], 0.4), [0, 0, 0.5])
+    Ry = _T(_axis_angle([0, 1, 0], -0.7), [1, 0, 0])
+    assert np.abs(T_tip - Rz @ Ry @ _T(p=[0.5, 0, 0])).max() < 1e-12
+
+
 # ---------------------------------------------------------------------- the harness package
 
 
