@@ -1,0 +1,384 @@
+"""An SDF (SDFormat) reader: the kinematic tree of one model.
+
+``parse_sdf(source, model=None)`` reads a ``<model>`` (directly below
+``<sdf>``, or in a ``<world>``; ``model`` picks one by name when there are
+several) into the model layer's :class:`~finite_screw.model.KinematicTree`,
+on the hardened XML parser of ``finite_screw.io._xml``.
+
+Frames (SDFormat 1.7+ semantics):
+
+- ``<pose relative_to="F">x y z roll pitch yaw</pose>`` (``degrees="true"``
+  and ``rotation_format="quat_xyzw"`` with 7 values also read); the
+  rotation is fixed-axis roll, pitch, yaw as in URDF;
+- the default ``relative_to``: a link's, a nested model's and an
+  ``attached_to``-less ``<frame>``'s is the enclosing model frame; a
+  joint's is its child link; a ``<frame attached_to>``'s is that frame;
+- names inside a nested model are scoped ``inner::name``; ``__model__`` is
+  the enclosing model's frame; ``world`` is the world frame;
+- ``<axis><xyz expressed_in="F">``: the axis in the joint frame unless
+  ``expressed_in`` names another frame. Files older than 1.7 take the
+  older implicit rules: ``relative_to`` does not exist (a link's pose is in
+  the model frame, a joint's in its child link's) and
+  ``<use_parent_model_frame>true`` expresses the axis in the model frame.
+
+Joints: ``revolute`` (``<limit>`` lower/upper; SDFormat's default limits of
+``+-1e16`` mean unlimited), ``continuous``, ``prismatic``, ``fixed``,
+``ball`` (the ball kind: ``q = [qx qy qz qw]`` turns the child about the
+joint frame's origin, in the joint frame's axes; a hidden node
+``<child>/<name>`` carries the joint frame when its axes are not the
+child link's) and
+``universal`` / ``revolute2`` (two revolute joints: ``<name>`` about
+``<axis>``, then ``<name>::axis2`` about ``<axis2>``, with a hidden node
+``<child>/<name>`` between them). Other types (``screw``, ``gearbox``) and
+``<include>`` (model URIs need resolving) are refused.
+
+The tree's root is ``world``; a link that no joint moves is welded to the
+world at its pose (SDF would make it a free body: ``floating_base`` or a
+joint to ``world`` says otherwise). Everything else (visuals, collisions,
+inertials, sensors, plugins) is skipped.
+
+Bad input raises :class:`~finite_screw.errors.SDFError` naming the file,
+the element and its line; nothing half-built is returned.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from ..errors import SDFError
+from ..model import Joint, KinematicTree
+from . import _xml
+
+__all__ = ["parse_sdf"]
+
+_TYPES = ("revolute", "continuous", "prismatic", "fixed", "ball", "universal", "revolute2")
+_UNLIMITED = 1e16  # SDFormat's default limits
+_X = np.array([1.0, 0.0, 0.0])
+_X.setflags(write=False)
+
+
+def _rpy(r, p, y) -> np.ndarray:
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _inv(T: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = T[:3, :3].T
+    out[:3, 3] = -T[:3, :3].T @ T[:3, 3]
+    return out
+
+
+class _Reader:
+    def __init__(self, label: str, version: tuple[int, int]):
+        self.label = label
+        self.modern = version >= (1, 7)
+        # frame name -> (element, relative_to name or None, X_relative_frame, kind)
+        self.frames: dict[str, tuple] = {"world": (None, None, np.eye(4), "world")}
+        self.attached: dict[str, str] = {}  # frame -> the frame it is attached to (to find a link)
+        self.links: list[str] = []
+        self.joints: list[tuple] = []  # (element, scope, scoped name)
+        self.resolved: dict[str, np.ndarray] = {"world": np.eye(4)}
+
+    def error(self, element, message) -> SDFError:
+        return SDFError(f"{_xml.where(element, self.label)}: {message}")
+
+    def pose(self, element: ET.Element, scope: str, default_parent: str):
+        """``(relative_to frame, X)`` of an element's ``<pose>``."""
+        p = element.find("pose")
+        if p is None:
+            return default_parent, np.eye(4)
+        rel = p.get("relative_to")
+        if rel and not self.modern:
+            raise self.error(p, "relative_to needs SDFormat 1.7 or later")
+        text = (p.text or "").strip() or "0 0 0 0 0 0"
+        fmt = p.get("rotation_format", "euler_rpy")
+        what = f"{_xml.where(p, self.label)}"
+        T = np.eye(4)
+        if fmt == "quat_xyzw":
+            v = _xml.floats(text, 7, what, SDFError)
+            q = v[3:]
+            n = np.linalg.norm(q)
+            if n < 1e-12:
+                raise self.error(p, f"the quaternion of {text!r} is zero")
+            x, y, z, w = q / n
+            T[:3, :3] = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        elif fmt == "euler_rpy":
+            v = _xml.floats(text, 6, what, SDFError)
+            angles = np.radians(v[3:]) if p.get("degrees") == "true" else v[3:]
+            T[:3, :3] = _rpy(*angles)
+        else:
+            raise self.error(p, f"unknown rotation_format {fmt!r}")
+        T[:3, 3] = v[:3]
+        return (self.scoped(scope, rel, p) if rel else default_parent), T
+
+    def scoped(self, scope: str, name: str, element) -> str:
+        if name == "world":
+            return "world"
+        if name == "__model__":
+            return scope + "__model__"
+        return scope + name
+
+    def add_frame(self, element, name: str, rel: str, X: np.ndarray, kind: str):
+        if name in self.frames:
+            raise self.error(element, f"the name {name!r} is used twice")
+        self.frames[name] = (element, rel, X, kind)
+
+    def read_model(self, element: ET.Element, scope: str, parent_frame: str, outer: str = ""):
+        """Collect the frames, links and joints of a model (recursively);
+        its own pose is in the enclosing scope ``outer``."""
+        name = element.get("name")
+        if not name:
+            raise self.error(element, "has no name")
+        rel, X = self.pose(element, outer, parent_frame)
+        me = scope + "__model__" if not scope or scope.endswith("::") else scope
+        self.add_frame(element, me, rel, X, "model")
+        for child in element:
+            if child.tag == "include":
+                raise self.error(child, "<include> is not supported (model URIs would need resolving)")
+            if child.tag == "link":
+                n = child.get("name")
+                if not n:
+                    raise self.error(child, "has no name")
+                r, X = self.pose(child, scope, me)
+                self.add_frame(child, scope + n, r, X, "link")
+                self.links.append(scope + n)
+            elif child.tag == "frame":
+                n = child.get("name")
+                if not n:
+                    raise self.error(child, "has no name")
+                att = child.get("attached_to")
+                att = self.scoped(scope, att, child) if att else me
+                r, X = self.pose(child, scope, att)
+                self.add_frame(child, scope + n, r, X, "frame")
+                self.attached[scope + n] = att
+            elif child.tag == "model":
+                inner = scope + child.get("name", "") + "::"
+                self.read_model(child, inner, me, scope)
+                # The nested model's own name is a frame of the outer scope.
+                self.frames[scope + child.get("name")] = (child, inner + "__model__", np.eye(4), "alias")
+            elif child.tag == "joint":
+                self.joints.append((child, scope, me))
+
+    def world_pose(self, name: str, element=None, stack=()) -> np.ndarray:
+        if name in self.resolved:
+            return self.resolved[name]
+        if name not in self.frames:
+            raise self.error(element, f"frame {name!r} is not defined") if element is not None else \
+                SDFError(f"{self.label}: frame {name!r} is not defined")
+        if name in stack:
+            raise self.error(self.frames[name][0], f"poses form a cycle: {' -> '.join(stack + (name,))}")
+        el, rel, X, _ = self.frames[name]
+        T = self.world_pose(rel, el, stack + (name,)) @ X
+        self.resolved[name] = T
+        return T
+
+    def link_of(self, name: str, element) -> str:
+        seen = set()
+        while name in self.frames and self.frames[name][3] in ("frame", "alias", "joint"):
+            if name in seen:
+                raise self.error(element, f"frame {name!r} is attached in a cycle")
+            seen.add(name)
+            name = self.attached.get(name) or self.frames[name][1]
+        if name == "world" or (name in self.frames and self.frames[name][3] == "link"):
+            return name
+        if name.endswith("__model__"):
+            raise self.error(element, f"{name!r} is a model frame, not a link")
+        raise self.error(element, f"{name!r} is not a link or frame")
+
+    def read_joints(self):
+        # Joint frames first: their names can be relative_to targets.
+        records = []
+        for el, scope, me in self.joints:
+            n = el.get("name")
+            if not n:
+                raise self.error(el, "has no name")
+            jtype = el.get("type")
+            if jtype not in _TYPES:
+                raise self.error(el, f"unknown joint type {jtype!r} (expected one of {', '.join(_TYPES)})")
+            names = {}
+            for tag in ("parent", "child"):
+                t = el.find(tag)
+                if t is None or not (t.text or "").strip():
+                    raise self.error(el, f"has no <{tag}>")
+                names[tag] = self.scoped(scope, t.text.strip(), t)
+            rel, X = self.pose(el, scope, names["child"])
+            self.add_frame(el, scope + n, rel, X, "joint")
+            self.attached[scope + n] = names["child"]
+            records.append((el, scope, me, scope + n, jtype, names))
+        return records
+
+    def axis(self, el, tag: str, scope: str, me: str, joint_frame: str) -> tuple[np.ndarray, ET.Element]:
+        a = el.find(tag)
+        if a is None or a.find("xyz") is None:
+            raise self.error(el, f"a {el.get('type')} joint needs <{tag}><xyz>")
+        xyz = a.find("xyz")
+        v = _xml.floats((xyz.text or "").strip(), 3, _xml.where(xyz, self.label), SDFError)
+        n = np.linalg.norm(v)
+        if n < 1e-12:
+            raise self.error(xyz, f"the axis {xyz.text!r} is zero")
+        if self.modern:
+            frame = self.scoped(scope, xyz.get("expressed_in"), xyz) if xyz.get("expressed_in") else joint_frame
+        else:
+            upm = a.find("use_parent_model_frame")
+            frame = me if upm is not None and (upm.text or "").strip() in ("true", "1") else joint_frame
+        return self.world_pose(frame, xyz)[:3, :3] @ (v / n), a
+
+    def limits(self, axis_el) -> tuple[float, float]:
+        lim = axis_el.find("limit")
+        lo, hi = -math.inf, math.inf
+        if lim is not None:
+            for tag in ("lower", "upper"):
+                e = lim.find(tag)
+                if e is not None:
+                    v = _xml.number((e.text or "").strip(), _xml.where(e, self.label), SDFError, allow_inf=True)
+                    if abs(v) < _UNLIMITED:
+                        lo, hi = (v, hi) if tag == "lower" else (lo, v)
+        return lo, hi
+
+
+def _source(source):
+    if isinstance(source, (str, bytes)):
+        stripped = source.lstrip(b" \t\r\n\xef\xbb\xbf" if isinstance(source, bytes) else " \t\r\n\ufeff")
+        if stripped[:1] in ("<", b"<"):
+            return source, "<string>"
+    elif not isinstance(source, os.PathLike):
+        raise SDFError(f"expected an SDF path or SDF text, got {type(source).__name__}")
+    path = os.fsdecode(source)
+    if not os.path.isfile(path):
+        raise SDFError(f"{path[:200]}: no such file (pass a path to an SDF file, or the SDF text starting with '<')")
+    try:
+        with open(path, "rb") as f:
+            return f.read(), path
+    except OSError as e:
+        raise SDFError(f"{path[:200]}: cannot read: {e.strerror or e}") from None
+
+
+def parse_sdf(source: str | bytes | os.PathLike, model: str | None = None) -> KinematicTree:
+    """Read the kinematic tree of one SDF model (a path, or the SDF text).
+
+    ``model`` names the model when the file holds several (below ``<sdf>``
+    or in a ``<world>``); by default the only one.
+    """
+    data, label = _source(source)
+    try:
+        root, _ = _xml.parse(data, label)
+    except ValueError as e:
+        raise SDFError(f"{label}: {e}") from None
+    if root.tag != "sdf":
+        raise SDFError(f"{_xml.where(root, label)}: the root element must be <sdf>")
+    try:
+        version = tuple(int(x) for x in root.get("version", "1.9").split(".")[:2])
+    except ValueError:
+        raise SDFError(f"{_xml.where(root, label)}: version {root.get('version')!r} is not a number") from None
+    models = [m for m in root if m.tag == "model"] + [m for w in root if w.tag == "world" for m in w if m.tag == "model"]
+    if not models:
+        raise SDFError(f"{_xml.where(root, label)}: has no <model>")
+    names = [m.get("name") for m in models]
+    if model is None:
+        if len(models) > 1:
+            raise SDFError(f"{label}: holds {len(models)} models ({', '.join(map(str, names))}); pass model=")
+        element = models[0]
+    elif model in names:
+        element = models[names.index(model)]
+    else:
+        from ..errors import NotFoundError
+
+        raise SDFError(f"{label}: {NotFoundError('model', model, [n for n in names if n])}")
+
+    r = _Reader(label, version)
+    r.read_model(element, "", "world")
+    records = r.read_joints()
+    if not r.links:
+        raise SDFError(f"{_xml.where(element, label)}: has no <link>")
+
+    # Joints as the tree's edges.
+    parent_of: dict[str, tuple] = {}
+    for rec in records:
+        el, scope, me, jname, jtype, names = rec
+        parent, child = r.link_of(names["parent"], el), r.link_of(names["child"], el)
+        if child == "world":
+            raise r.error(el, "the world cannot be a child")
+        if child in parent_of:
+            raise r.error(el, f"link {child!r} has two parent joints, {parent_of[child][3]!r} and {jname!r}")
+        if parent == child:
+            raise r.error(el, f"connects link {child!r} to itself")
+        parent_of[child] = (*rec, parent)
+
+    links, roles, joints = ["world"], {"world": "link"}, []
+    T_link = {name: r.world_pose(name) for name in r.links}
+    T_link["world"] = np.eye(4)
+
+    def frozen(a):
+        a = np.array(a, dtype=float)
+        a.setflags(write=False)
+        return a
+
+    done = {"world"}
+    children: dict[str, list[str]] = {}
+    for link in r.links:
+        p = parent_of[link][-1] if link in parent_of else "world"
+        children.setdefault(p, []).append(link)
+    stack = list(reversed(children.get("world", [])))
+    while stack:
+        link = stack.pop()
+        done.add(link)
+        if link not in parent_of:
+            links.append(link)
+            joints.append(Joint(f"{link}:weld", "fixed", "world", link, frozen(T_link[link]), _X, -math.inf, math.inf,
+                                None, None, None))
+        else:
+            el, scope, me, jname, jtype, names, parent = parent_of[link]
+            T_child, T_joint = T_link[link], r.world_pose(jname)
+            origin = _inv(T_link[parent]) @ T_child
+            point = (_inv(T_child) @ T_joint[:, 3])[:3]
+            if jtype == "fixed":
+                links.append(link)
+                joints.append(Joint(jname, "fixed", parent, link, frozen(origin), _X, -math.inf, math.inf, None, None,
+                                    None))
+            elif jtype == "ball" and np.allclose(T_joint[:3, :3], T_child[:3, :3], rtol=0, atol=1e-15):
+                links.append(link)
+                joints.append(Joint(jname, "ball", parent, link, frozen(origin), _X, -math.inf, math.inf, None, None,
+                                    None, point=frozen(point)))
+            elif jtype == "ball":
+                # The quaternion turns in the joint frame's axes: a hidden node at the joint frame.
+                node = f"{link}/{jname}"
+                links += [node, link]
+                roles[node] = "hidden"
+                joints.append(Joint(jname, "ball", parent, node, frozen(_inv(T_link[parent]) @ T_joint), _X, -math.inf,
+                                    math.inf, None, None, None))
+                joints.append(Joint(f"{jname}:fixed", "fixed", node, link, frozen(_inv(T_joint) @ T_child), _X,
+                                    -math.inf, math.inf, None, None, None))
+            else:
+                axes = ["axis"] + (["axis2"] if jtype in ("universal", "revolute2") else [])
+                up, prev = parent, origin
+                for k, tag in enumerate(axes):
+                    a_world, a_el = r.axis(el, tag, scope, me, jname)
+                    a_child = T_child[:3, :3].T @ a_world
+                    lo, hi = r.limits(a_el) if jtype in ("revolute", "prismatic", "revolute2", "universal") \
+                        else (-math.inf, math.inf)
+                    kind = "prismatic" if jtype == "prismatic" else ("revolute" if math.isfinite(lo) or
+                                                                     math.isfinite(hi) else "continuous")
+                    last = k == len(axes) - 1
+                    node = link if last else f"{link}/{jname}"
+                    name = jname if k == 0 else f"{jname}::axis2"
+                    links.append(node)
+                    if not last:
+                        roles[node] = "hidden"
+                    joints.append(Joint(name, kind, up, node, frozen(prev), frozen(a_child), lo, hi, None, None, None,
+                                        point=frozen(point)))
+                    up, prev = node, np.eye(4)
+        stack.extend(reversed(children.get(link, [])))
+    if len(done) - 1 < len(r.links):
+        loop = next(link for link in r.links if link not in done)
+        raise r.error(parent_of[loop][0], f"the joints form a cycle through link {loop!r}")
+    return KinematicTree(name=element.get("name"), source=label, links=tuple(links), joints=tuple(joints),
+                         root="world", roles=roles)

@@ -1,0 +1,185 @@
+"""The SDF reader (finite_screw.io.sdf): frames, joints and bad input.
+
+Drake's parser is the reference where pydrake is installed (link poses at
+random joint values); poses derived by hand (4x4 products) otherwise. The
+numpy evaluator throughout: ball joints and hidden nodes are not yet in the
+compiled evaluators.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from finite_screw import Robot
+from finite_screw.errors import FileFormatError, SDFError
+from finite_screw.io.sdf import parse_sdf
+
+try:
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+except ImportError:  # pragma: no cover
+    Parser = None
+
+needs_drake = pytest.mark.skipif(Parser is None, reason="drake is not installed")
+
+INERTIAL = "<inertial><mass>1</mass></inertial>"
+
+MODEL = f"""<?xml version="1.0"?><sdf version="1.9"><model name="m"><pose>0.1 0.2 0.3 0 0 0.5</pose>
+<link name="base"><pose>0 0 1 0.1 0 0</pose>{INERTIAL}</link>
+<frame name="F" attached_to="base"><pose>0 1 0 0 0 1.2</pose></frame>
+<link name="l1"><pose relative_to="F">0.5 0 0 0 0.3 0</pose>{INERTIAL}</link>
+<joint name="j1" type="revolute"><parent>base</parent><child>l1</child><pose>0 0.1 0 0 0 0</pose>
+  <axis><xyz expressed_in="F">1 1 0</xyz><limit><lower>-1</lower><upper>1</upper></limit></axis></joint>
+<link name="l2"><pose relative_to="j1">0 0 0.5 0 0 0</pose>{INERTIAL}</link>
+<joint name="j2" type="prismatic"><parent>l1</parent><child>l2</child><axis><xyz>0 0 1</xyz></axis></joint>
+<model name="inner"><pose relative_to="l2">0 0 0.2 0 0 0</pose><link name="a"><pose>0.1 0 0 0 0 0</pose>{INERTIAL}</link></model>
+<joint name="j3" type="continuous"><parent>l2</parent><child>inner::a</child><pose relative_to="__model__">0 0 0 0 0 0</pose>
+  <axis><xyz>0 1 0</xyz></axis></joint>
+<link name="l4"><pose degrees="true">1 1 1 0 0 30</pose>{INERTIAL}</link>
+<joint name="j4" type="ball"><parent>inner::a</parent><child>l4</child><pose>0 0.2 0 0.3 0.4 0.5</pose></joint>
+<link name="l5"><pose rotation_format="quat_xyzw">0 0 2 0 0 0.6 0.8</pose>{INERTIAL}</link>
+<joint name="j5" type="universal"><parent>l4</parent><child>l5</child><axis><xyz>1 0 0</xyz></axis><axis2><xyz>0 1 0</xyz></axis2></joint>
+<joint name="w" type="fixed"><parent>world</parent><child>base</child></joint>
+</model></sdf>"""
+
+
+def drake_poses(sdf: str, robot: Robot, q: np.ndarray) -> dict[str, np.ndarray]:
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RollPitchYaw, RotationMatrix
+
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModelsFromString(sdf, "sdf")
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    universal = {}
+    for j in robot.joints:
+        base = j.name.split("::")[0]
+        J = plant.GetJointByName(base)
+        if j.type == "ball":
+            x, y, z, w = q[j.q_slice] / np.linalg.norm(q[j.q_slice])
+            J.set_angles(ctx, RollPitchYaw(RotationMatrix(Quaternion(w, x, y, z))).vector())
+        elif J.num_positions() == 2:
+            universal.setdefault(base, [0.0, 0.0])[1 if j.name.endswith("::axis2") else 0] = q[j.q_index]
+        elif j.type == "prismatic":
+            J.set_translation(ctx, q[j.q_index])
+        else:
+            J.set_angle(ctx, q[j.q_index])
+    for name, angles in universal.items():
+        plant.GetJointByName(name).set_angles(ctx, angles)
+    return {n: plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName(n.split("::")[-1])).GetAsMatrix4()
+            for n in robot.frame_names if n != "world"}
+
+
+@needs_drake
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_model_agrees_with_drake(seed):
+    robot = Robot.from_sdf(MODEL)
+    assert robot.joint_names == ("j1", "j2", "j3", "j4", "j5", "j5::axis2")
+    rng = np.random.default_rng(seed)
+    q = robot.neutral.copy()
+    if seed:
+        q[:3] = rng.uniform(-1, 1, 3)
+        q[3:7] = rng.normal(size=4)
+        q[7:] = rng.uniform(-2, 2, 2)
+    T = robot.forward_kinematics(q, backend="numpy")
+    for name, X in drake_poses(MODEL, robot, q).items():
+        assert np.abs(T[robot.frame_index(name)] - X).max() < 1e-12, name
+
+
+def rpy(r, p, y):
+    from finite_screw.io.urdf import rpy_to_matrix
+
+    return rpy_to_matrix([r, p, y])
+
+
+def T(R=np.eye(3), p=(0, 0, 0)):
+    M = np.eye(4)
+    M[:3, :3], M[:3, 3] = R, p
+    return M
+
+
+def rot(axis, angle):
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+def test_frames_hand_derived():
+    robot = Robot.from_sdf(MODEL)
+    P = robot.forward_kinematics(robot.neutral, ["base", "l1", "l2"], backend="numpy")
+    model = T(rpy(0, 0, 0.5), (0.1, 0.2, 0.3))
+    base = model @ T(rpy(0.1, 0, 0), (0, 0, 1))
+    F = base @ T(rpy(0, 0, 1.2), (0, 1, 0))
+    l1 = F @ T(rpy(0, 0.3, 0), (0.5, 0, 0))
+    assert np.allclose(P[0], base, atol=1e-14) and np.allclose(P[1], l1, atol=1e-14)
+    assert np.allclose(P[2], l1 @ T(p=(0, 0.1, 0)) @ T(p=(0, 0, 0.5)), atol=1e-14)  # relative_to a joint
+    # j1 turns l1 about the axis (1 1 0) of F, through the joint's origin (0 .1 0) in l1
+    q = robot.neutral.copy()
+    q[0] = 0.7
+    axis_w = F[:3, :3] @ np.array([1, 1, 0]) / math.sqrt(2)
+    o = l1 @ np.array([0, 0.1, 0, 1])
+    turn = T(p=o[:3]) @ T(rot(axis_w, 0.7)) @ T(p=-o[:3])
+    assert np.allclose(robot.forward_kinematics(q, ["l1"], backend="numpy")[0], turn @ l1, atol=1e-14)
+
+
+def test_old_version_implicit_frames():
+    sdf = f"""<sdf version="1.6"><model name="old"><pose>0 0 1 0 0 1.5707963267948966</pose>
+    <link name="a">{INERTIAL}</link><link name="b"><pose>1 0 0 0 0 0</pose>{INERTIAL}</link>
+    <joint name="j" type="revolute"><parent>a</parent><child>b</child><pose>0 0 0 0 1.5707963267948966 0</pose>
+      <axis><xyz>0 0 1</xyz><use_parent_model_frame>true</use_parent_model_frame></axis></joint></model></sdf>"""
+    tree = parse_sdf(sdf)
+    j = tree.joint("j")
+    # model frame z expressed in b (b is the model frame's axes): z; not the joint frame's z (which is x)
+    assert np.allclose(j.axis, [0, 0, 1], atol=1e-15)
+    assert j.type == "continuous"  # a revolute without <limit>: SDFormat's default limits are +-1e16
+    tree2 = parse_sdf(sdf.replace("<use_parent_model_frame>true", "<use_parent_model_frame>false"))
+    assert np.allclose(tree2.joint("j").axis, [1, 0, 0], atol=1e-15)  # the joint frame's z, in b
+
+
+def test_default_limits_mean_unlimited_and_world_model():
+    sdf = f"""<sdf version="1.9"><world name="w"><model name="x"><link name="a">{INERTIAL}</link></model>
+    <model name="y"><link name="a">{INERTIAL}</link><link name="b">{INERTIAL}</link>
+    <joint name="j" type="revolute"><parent>a</parent><child>b</child><axis><xyz>0 0 1</xyz>
+    <limit><lower>-1e16</lower><upper>1e16</upper></limit></axis></joint></model></world></sdf>"""
+    with pytest.raises(SDFError, match="holds 2 models"):
+        parse_sdf(sdf)
+    j = parse_sdf(sdf, model="y").joint("j")
+    assert (j.type, j.lower, j.upper) == ("continuous", -math.inf, math.inf)
+
+
+BAD = {
+    "malformed": ("<sdf version='1.9'><model name='m'>\n<link name='a'></model></sdf>", r"malformed XML.*line 2"),
+    "root": ("<robot name='r'/>", r"root element must be <sdf>"),
+    "type": ("<sdf version='1.9'><model name='m'><link name='a'/><link name='b'/>\n<joint name='j' type='screw'>"
+             "<parent>a</parent><child>b</child></joint></model></sdf>", r"<string>:2: <joint name='j'>: unknown joint type 'screw'"),
+    "frame": ("<sdf version='1.9'><model name='m'>\n<link name='a'><pose relative_to='nope'/></link></model></sdf>",
+              r"<string>:2: <link name='a'>: frame 'nope' is not defined"),
+    "zero_axis": ("<sdf version='1.9'><model name='m'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"
+                  "<parent>a</parent><child>b</child><axis>\n<xyz>0 0 0</xyz></axis></joint></model></sdf>",
+                  r"<string>:2: <xyz>: the axis '0 0 0' is zero"),
+    "no_model": ("<sdf version='1.9'/>", r"has no <model>"),
+    "missing_model": ("<sdf version='1.9'><model name='m'><link name='a'/></model></sdf>", r"unknown model 'x'"),
+    "doctype": ('<!DOCTYPE s [<!ENTITY e "x">]><sdf version="1.9"/>', r"DOCTYPE"),
+    "cycle": ("<sdf version='1.9'><model name='m'><link name='a'/><link name='b'/>"
+              "<joint name='j' type='fixed'><parent>a</parent><child>b</child></joint>"
+              "<joint name='k' type='fixed'><parent>b</parent><child>a</child></joint></model></sdf>", r"cycle"),
+    "overflow": ("<sdf version='1.9'><model name='m'>\n<link name='a'><pose>1e308 0 0 0 0 0</pose></link></model></sdf>",
+                 r"<string>:2: <pose>.*overflow"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_input(case):
+    text, pattern = BAD[case]
+    with pytest.raises(SDFError, match=pattern) as info:
+        parse_sdf(text, model="x" if case == "missing_model" else None)
+    assert isinstance(info.value, FileFormatError) and isinstance(info.value, ValueError)
+
+
+def test_from_file_picks_sdf(tmp_path):
+    path = tmp_path / "m.sdf"
+    path.write_text(MODEL)
+    assert Robot.from_file(path).joint_names[0] == "j1"
