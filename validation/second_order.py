@@ -1,0 +1,350 @@
+"""Second-order kinematics against Pinocchio on every example-robot-data robot.
+
+``python -m finite_screw.validation.second_order --configs 1000 --out results``
+writes ``results/second_order.{md,json}`` (atomically): for each robot, with
+mimic joints independent and (where the URDF has them) followed, the worst
+absolute difference from Pinocchio of
+
+- ``jacobian_dot`` (``Robot.jacobian_time_variation`` vs
+  computeJointJacobiansTimeVariation + getFrameJacobianTimeVariation),
+- ``acceleration`` (``Robot.frame_acceleration`` vs forwardKinematics(q, v, a)
+  + getFrameAcceleration),
+- ``classical_acceleration`` (``classical=True`` vs getFrameClassicalAcceleration),
+- ``hessian`` (``Robot.kinematic_hessian`` vs computeJointKinematicHessians +
+  getFrameKinematicHessian, read through the documented index map of
+  docs/second_order.md),
+
+each in the three references, float64, target 1e-9. Configurations come from
+the harness's sampler (zero pose, limits, half-turns, uniform); ``v`` and
+``a`` are seeded normal draws.
+
+Peers, per mode:
+
+- ``pinocchio``: Pinocchio's model with every joint independent. With mimic
+  joints followed, the follower's ``q, v, a`` are its leader's times the
+  multiplier (plus the offset) and the results are pulled back by the chain
+  rule (``J_ours = J_pin E``, ``J-dot_ours = J-dot_pin(E v) E``, ``H_ours =
+  H_pin[:, E, E]``), which is exact for these linear maps.
+- ``pinocchio-mimic`` (mimic followed only): Pinocchio's own mimic model
+  (``mimic=True``). pin 4.1 has no kinematic Hessian for it ("does not support
+  Joint Mimic"), and its LOCAL J-dot of frames below a follower disagrees with
+  its own finite differences (docs/peers.md); the report shows it, the
+  verdict uses ``pinocchio``.
+
+The small translation layer (``PinocchioSecondOrder``) maps joints by name,
+continuous joints to ``(cos, sin)``, planar joints to ``(x, y, cos, sin)``; a
+free-flyer keeps ``[x y z qx qy qz qw]``. Tests use it too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ._io import write_text_atomic
+
+__all__ = ["QUANTITIES", "PinocchioSecondOrder", "compare", "main", "run"]
+
+QUANTITIES = ("jacobian_dot", "acceleration", "classical_acceleration", "hessian")
+REFERENCES = ("world", "local", "local_world_aligned")
+TOLERANCE = 1e-9
+#: Central differences (step 1e-6) of metre-sized robots' Jacobians are good to ~1e-9.
+FD_TOLERANCE = 1e-6
+
+
+def _pin():
+    try:
+        import pinocchio
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ImportError("the second-order sweep needs Pinocchio: pip install 'finite-screw[validation]'") from exc
+    return pinocchio
+
+
+class PinocchioSecondOrder:
+    """One Pinocchio model of ``robot``'s URDF, answering in ``robot``'s layout.
+
+    ``native_mimic=False``: followers are independent Pinocchio joints, fed
+    their leader's values when ``robot`` follows them (the chain rule above).
+    ``native_mimic=True``: Pinocchio's own mimic model.
+    """
+
+    def __init__(self, urdf_path, robot, *, floating_base: bool = False, native_mimic: bool = False):
+        pin = self.pin = _pin()
+        root = (pin.JointModelFreeFlyer(),) if floating_base else ()
+        self.model = pin.buildModelFromUrdf(str(urdf_path), *root, mimic=bool(native_mimic))
+        self.data = self.model.createData()
+        self.robot = robot
+        self.refs = {"world": pin.ReferenceFrame.WORLD, "local": pin.ReferenceFrame.LOCAL,
+                     "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED}
+        own = {j.name: j for j in robot.joints}
+        m = self.model
+        # (pin joint, our q index, our v index, multiplier, offset, kind)
+        self.entries = []
+        E = np.zeros((m.nv, robot.nv))
+        for i in range(1, m.njoints):
+            joint, name = m.joints[i], m.names[i]
+            if joint.nq == 0:  # a Pinocchio mimic follower: its leader's column carries it
+                continue
+            if name in own:
+                j, mult, offset = own[name], 1.0, 0.0
+            elif name in robot.mimic:
+                leader, mult, offset = robot.mimic[name]
+                j = own[leader]
+            else:
+                raise ValueError(f"pinocchio: joint {name!r} is not in the finite-screw model")
+            short = joint.shortname()
+            kind = ("continuous" if "RUB" in short or "Unbounded" in short else
+                    "planar" if "Planar" in short else "floating" if "FreeFlyer" in short else "one")
+            self.entries.append((joint, j, mult, offset, kind))
+            for b in range(joint.nv):
+                E[joint.idx_v + b, j.v_index + b] += mult
+        self.E = E
+
+    def frame_id(self, frame: str) -> int:
+        fid = self.model.getFrameId(frame, self.pin.FrameType.BODY)
+        if fid >= self.model.nframes:  # getFrameId answers nframes for an unknown name
+            raise KeyError(f"pinocchio: unknown frame {frame!r}")
+        return fid
+
+    def q(self, q: np.ndarray) -> np.ndarray:
+        """Our ``q (nq,)`` -> Pinocchio's."""
+        out = np.zeros(self.model.nq)
+        for joint, j, mult, offset, kind in self.entries:
+            k, x = joint.idx_q, q[j.q_slice]
+            if kind == "continuous":
+                t = mult * x[0] + offset
+                out[k], out[k + 1] = math.cos(t), math.sin(t)
+            elif kind == "planar":
+                out[k:k + 2] = x[:2]
+                out[k + 2], out[k + 3] = math.cos(x[2]), math.sin(x[2])
+            elif kind == "floating":
+                out[k:k + 7] = x
+            else:
+                out[k] = mult * x[0] + offset
+        return out
+
+    def evaluate(self, q, v, a, frames, quantities=QUANTITIES):
+        """Every quantity for one configuration: ``{(quantity, frame, reference): array}``
+        in our layout."""
+        pin, m, d, E = self.pin, self.model, self.data, self.E
+        qp, vp, ap = self.q(q), E @ v, E @ a
+        fids = [self.frame_id(f) for f in frames]
+        out = {}
+        if "jacobian_dot" in quantities:
+            pin.computeJointJacobiansTimeVariation(m, d, qp, vp)
+            for f, fid in zip(frames, fids):
+                for ref, rf in self.refs.items():
+                    out["jacobian_dot", f, ref] = pin.getFrameJacobianTimeVariation(m, d, fid, rf) @ E
+        if "acceleration" in quantities or "classical_acceleration" in quantities:
+            pin.forwardKinematics(m, d, qp, vp, ap)
+            pin.updateFramePlacements(m, d)
+            for f, fid in zip(frames, fids):
+                for ref, rf in self.refs.items():
+                    out["acceleration", f, ref] = pin.getFrameAcceleration(m, d, fid, rf).vector.copy()
+                    out["classical_acceleration", f, ref] = pin.getFrameClassicalAcceleration(m, d, fid, rf).vector.copy()
+        if "hessian" in quantities:
+            pin.computeJointJacobians(m, d, qp)
+            pin.updateFramePlacements(m, d)
+            pin.computeJointKinematicHessians(m, d)  # RuntimeError on a Pinocchio mimic model
+            for f, fid in zip(frames, fids):
+                for ref, rf in self.refs.items():
+                    H = np.asarray(pin.getFrameKinematicHessian(m, d, fid, rf))
+                    # Column-major storage seen through C strides (docs/second_order.md).
+                    H = H.ravel(order="C").reshape(H.shape, order="F")
+                    out["hessian", f, ref] = E.T @ H @ E  # [i, j, k] = sum_ab E[a, j] H[i, a, b] E[b, k]
+        return out
+
+
+    def jacobian_dot_fd(self, q, v, frame, reference, e: float = 1e-6) -> np.ndarray:
+        """Pinocchio's own central difference of its frame Jacobian along ``integrate(q, ±e v)``:
+        what its J-dot must equal (a check of the peer against itself)."""
+        pin, m, d, E = self.pin, self.model, self.data, self.E
+        qp, vp = self.q(q), E @ v
+        fid, rf = self.frame_id(frame), self.refs[reference]
+        J = [pin.computeFrameJacobian(m, d, pin.integrate(m, qp, s * e * vp), fid, rf) @ E for s in (1, -1)]
+        return (J[0] - J[1]) / (2 * e)
+
+
+def ours(robot, Q, V, A, frame, reference, quantity, backend="auto"):
+    """Our batched value of ``quantity``."""
+    if quantity == "jacobian_dot":
+        return robot.jacobian_time_variation(Q, V, frame, reference, backend=backend)
+    if quantity == "acceleration":
+        return robot.frame_acceleration(Q, V, A, frame, reference, backend=backend)
+    if quantity == "classical_acceleration":
+        return robot.frame_acceleration(Q, V, A, frame, reference, classical=True, backend=backend)
+    return robot.kinematic_hessian(Q, frame, reference, backend=backend)
+
+
+def pick_frames(robot, k: int | None) -> list[str]:
+    """Every frame (``k`` None), else ``k`` of them: the deepest first, then spread over the tree."""
+    names = list(robot.frame_names)
+    if k is None or k >= len(names):
+        return names
+    depth = robot.model.ancestors[robot.model.frame_node].sum(axis=1)
+    deepest = [names[i] for i in np.argsort(-depth, kind="stable")]
+    chosen = deepest[: max(1, k // 2)]
+    rest = [n for n in names if n not in chosen]
+    step = max(1, len(rest) // max(1, k - len(chosen)))
+    chosen += rest[::step][: k - len(chosen)]
+    return chosen
+
+
+def compare(robot, peer: PinocchioSecondOrder, Q, V, A, frames, quantities=QUANTITIES, block: int = 100):
+    """Worst ``|ours - peer|`` per ``(quantity, reference)`` and where it is."""
+    worst = {}
+    for start in range(0, len(Q), block):
+        sl = slice(start, start + block)
+        mine = {(qn, f, ref): ours(robot, Q[sl], V[sl], A[sl], f, ref, qn)
+                for qn in quantities for f in frames for ref in REFERENCES}
+        for n in range(len(Q[sl])):
+            theirs = peer.evaluate(Q[start + n], V[start + n], A[start + n], frames, quantities)
+            for key, value in theirs.items():
+                err = float(np.max(np.abs(mine[key][n] - value))) if value.size else 0.0
+                w = worst.setdefault((key[0], key[2]), {"error": 0.0, "frame": None, "config": None})
+                if err > w["error"] or w["frame"] is None:
+                    w.update(error=err, frame=key[1], config=start + n)
+    return worst
+
+
+def run(names=None, configs: int = 1000, seed: int = 0, frames: int | None = 8, progress=None) -> dict:
+    from finite_screw import robots as registry
+    from finite_screw.validation.sampling import sample
+
+    names = registry.names() if names is None else list(names)
+    rows = []
+    for name in names:
+        path = registry.urdf_path(name)
+        for mimic in (False, True):
+            t0 = time.perf_counter()
+            try:
+                robot = registry.load(name, mimic=mimic)
+            except Exception as exc:  # noqa: BLE001 - a load failure is a row, not a crash
+                rows.append(dict(robot=name, mimic=mimic, status="load-failure", why=f"finite-screw: {exc}"))
+                continue
+            if mimic and not robot.mimic:
+                continue  # no mimic joints: the followed run is the independent one
+            rng = np.random.default_rng([seed, sum(map(ord, name)), int(mimic)])
+            Q = sample(list(robot.joint_types), robot.lower, robot.upper, configs, int(rng.integers(2**31))).Q
+            V = rng.standard_normal((configs, robot.nv))
+            A = rng.standard_normal((configs, robot.nv))
+            chosen = pick_frames(robot, frames)
+            peers = [("pinocchio", False)] + ([("pinocchio-mimic", True)] if mimic else [])
+            for peer_name, native in peers:
+                row = dict(robot=name, mimic=mimic, peer=peer_name, nq=robot.nq, nv=robot.nv,
+                           frames=len(chosen), configs=configs)
+                try:
+                    peer = PinocchioSecondOrder(path, robot, native_mimic=native)
+                except Exception as exc:  # noqa: BLE001
+                    rows.append(dict(row, status="load-failure", why=f"pinocchio: {exc}"))
+                    continue
+                qs = QUANTITIES if not native else QUANTITIES[:3]  # no Hessian on Pinocchio's mimic model
+                worst = compare(robot, peer, Q, V, A, chosen, qs)
+                row["errors"] = {f"{q}/{r}": w for (q, r), w in sorted(worst.items())}
+                bad = [k for k, w in row["errors"].items() if not w["error"] <= TOLERANCE]
+                row["status"] = "PASS" if not bad else "FAIL"
+                row["over_tolerance"] = bad
+                # A disagreement in J-dot: is the peer consistent with its own Jacobian?
+                row["peer_self_check"] = {}
+                for key in bad:
+                    quantity, ref = key.split("/")
+                    w = row["errors"][key]
+                    if quantity != "jacobian_dot":
+                        continue
+                    n, f = w["config"], w["frame"]
+                    fd = peer.jacobian_dot_fd(Q[n], V[n], f, ref)
+                    theirs = peer.evaluate(Q[n], V[n], A[n], [f], ("jacobian_dot",))["jacobian_dot", f, ref]
+                    mine = robot.jacobian_time_variation(Q[n], V[n], f, ref)
+                    row["peer_self_check"][key] = {"peer_vs_its_fd": float(np.max(np.abs(theirs - fd))),
+                                                   "ours_vs_peer_fd": float(np.max(np.abs(mine - fd)))}
+                checks = row["peer_self_check"]
+                if bad and all(k in checks and checks[k]["peer_vs_its_fd"] > FD_TOLERANCE
+                               and checks[k]["ours_vs_peer_fd"] < FD_TOLERANCE for k in bad):
+                    row["status"] = "PEER-INCONSISTENT"  # the peer disagrees with its own Jacobian; we do not
+                row["seconds"] = round(time.perf_counter() - t0, 2)
+                rows.append(row)
+                if progress:
+                    progress(row)
+    return dict(configs=configs, seed=seed, frames_per_robot=frames, tolerance=TOLERANCE, rows=rows,
+                worst=_worst(rows))
+
+
+def _worst(rows) -> dict:
+    """Worst error per ``peer/quantity/reference`` over all robots."""
+    out = {}
+    for r in rows:
+        for key, w in r.get("errors", {}).items():
+            k = f"{r['peer']}/{key}"
+            if k not in out or w["error"] > out[k]["error"]:
+                out[k] = dict(w, robot=r["robot"], mimic=r["mimic"])
+    return out
+
+
+def markdown(report: dict) -> str:
+    lines = ["# Second-order kinematics vs Pinocchio", "",
+             f"{report['configs']} configurations per robot and mode (seed {report['seed']}; zero pose, limits, "
+             f"half-turns, uniform), up to {report['frames_per_robot']} frames each (the deepest first), three "
+             f"references, float64; tolerance {report['tolerance']:g} (absolute). "
+             "Generated by `python -m finite_screw.validation.second_order`.", "",
+             "## Worst error per quantity", "", "| peer | quantity / reference | worst | robot (mimic) | frame |",
+             "|---|---|---|---|---|"]
+    for k, w in sorted(report["worst"].items()):
+        peer, rest = k.split("/", 1)
+        lines.append(f"| {peer} | {rest} | {w['error']:.2e} | {w['robot']} ({'followed' if w['mimic'] else 'independent'}) "
+                     f"| {w['frame']} |")
+    lines += ["", "## Per robot", "", "| robot | mimic | peer | status | worst | over tolerance |", "|---|---|---|---|---|---|"]
+    for r in report["rows"]:
+        mode = "followed" if r["mimic"] else "independent"
+        if "errors" not in r:
+            lines.append(f"| {r['robot']} | {mode} | {r.get('peer', '')} | {r['status']} | | {r.get('why', '')[:120]} |")
+            continue
+        worst = max((w["error"] for w in r["errors"].values()), default=0.0)
+        checks = "; ".join(f"{k}: peer vs its own FD {c['peer_vs_its_fd']:.1e}, ours vs peer's FD "
+                           f"{c['ours_vs_peer_fd']:.1e}" for k, c in r.get("peer_self_check", {}).items())
+        lines.append(f"| {r['robot']} | {mode} | {r['peer']} | {r['status']} | {worst:.1e} | "
+                     f"{', '.join(r['over_tolerance'])}{' (' + checks + ')' if checks else ''} |")
+    return "\n".join(lines) + "\n"
+
+
+def write(report: dict, out) -> dict:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    files = {"json": out / "second_order.json", "md": out / "second_order.md"}
+    write_text_atomic(files["json"], json.dumps(report, indent=1) + "\n")
+    write_text_atomic(files["md"], markdown(report))
+    return files
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m finite_screw.validation.second_order",
+                                description=__doc__.split("\n\n")[0])
+    p.add_argument("--robots", default=None, help="comma-separated registry names (default: every robot)")
+    p.add_argument("--configs", type=int, default=1000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--frames", type=int, default=8, help="frames per robot, the deepest first (0: every frame)")
+    p.add_argument("--out", default="results")
+    args = p.parse_args(argv)
+    names = None if not args.robots else [x.strip() for x in args.robots.split(",") if x.strip()]
+
+    def progress(row):
+        worst = max((w["error"] for w in row.get("errors", {}).values()), default=float("nan"))
+        print(f"  {row['status']:5s} {row['robot']} ({'followed' if row['mimic'] else 'independent'}, "
+              f"{row['peer']}): worst {worst:.1e}, {row.get('seconds', 0):.1f} s", flush=True)
+
+    report = run(names, args.configs, args.seed, args.frames or None, progress)
+    files = write(report, args.out)
+    for k, w in sorted(report["worst"].items()):
+        print(f"  worst {k}: {w['error']:.2e} ({w['robot']}, {w['frame']})")
+    print("  wrote " + ", ".join(str(f) for f in files.values()))
+    failed = [r for r in report["rows"] if r["status"] == "FAIL" and r.get("peer") == "pinocchio"]
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
