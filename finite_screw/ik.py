@@ -360,8 +360,8 @@ def solve_ik_torch(tr, frame, target, *, q_init=None, restarts: int = 8, max_ite
         hi = torch.where(torch.isfinite(upper), upper, torch.full_like(upper, math.pi))
         q0 = lo + (hi - lo) * torch.rand((N, int(restarts), nq), generator=g, **kw)
     else:
-        q0 = torch.as_tensor(_initial(q_init.detach().cpu().numpy() if torch.is_tensor(q_init) else q_init,
-                                      restarts, N, nq, None, None, None), **kw)
+        q0 = torch.tensor(np.array(_initial(q_init.detach().cpu().numpy() if torch.is_tensor(q_init) else q_init,
+                                            restarts, N, nq, None, None, None)), **kw)
     R = q0.shape[1]
     if respect_limits:
         q0 = torch.clamp(q0, lower, upper)
