@@ -236,15 +236,23 @@ def test_every_batch_size_and_block_boundary(B):
 
 @needs_numba
 def test_thread_count_does_not_change_results():
+    """``threads=True`` (numba's threads, chunks and short last blocks) at
+    every thread count computes what the numpy path computes."""
     import numba
 
+    from finite_screw.evaluators.numba import NumbaEvaluator
+
     robot, tree, _, _ = load("pr2")
+    ev = NumbaEvaluator(robot.model, threads=True)
     Q = configurations(robot, tree, 300, "uniform")
     T_ref, before = numpy_fk(robot, Q), numba.get_num_threads()
+    frame = robot.frame_names[-1]
+    J_ref = robot.jacobian(Q, frame, "local", backend="numpy")
     try:
         for threads in sorted({1, before}):
             numba.set_num_threads(threads)
-            assert np.abs(robot.forward_kinematics(Q, backend="numba") - T_ref).max() <= TOL
+            assert np.abs(ev.forward_kinematics(Q) - T_ref).max() <= TOL
+            assert np.abs(ev.jacobian(Q, frame, "local") - J_ref).max() <= TOL
     finally:
         numba.set_num_threads(before)
 
@@ -284,7 +292,8 @@ def test_sincos_against_libm():
 
 
 @needs_numba
-@pytest.mark.parametrize("variant", [dict(blocks=False), dict(sincos="libm"), dict(stream=False)], ids=str)
+@pytest.mark.parametrize("variant", [dict(blocks=False), dict(sincos="libm"), dict(stream=False), dict(stream="always"),
+                                     dict(entry=False), dict(threads=True)], ids=str)
 @pytest.mark.parametrize("case", ("panda", "a1:floating", "tree_all_types"))
 def test_benchmark_variants_agree_with_numpy_path(case, variant):
     """The plain variants the core bench times beside the default (one
@@ -303,13 +312,15 @@ def test_benchmark_variants_agree_with_numpy_path(case, variant):
         assert np.abs(ev.jacobian(Q[1], frame, reference) - J_ref[1]).max() <= TOL
 
 
-def test_unknown_sincos_variant_is_refused():
+def test_unknown_variant_is_refused():
     if not AVAILABLE:
         pytest.skip("numba is not installed")
     from finite_screw.evaluators.numba import NumbaEvaluator
 
     with pytest.raises(InvalidInputError, match="sincos"):
         NumbaEvaluator(_fresh_panda().model, sincos="fast")
+    with pytest.raises(InvalidInputError, match="stream"):
+        NumbaEvaluator(_fresh_panda().model, stream="sometimes")
 
 
 @needs_numba
@@ -791,8 +802,9 @@ def test_bench_writes_its_reports(tmp_path, monkeypatch):
     for name, value in (("BLOCK_S", 1e-4), ("PAIR_S", 0.0), ("LARGE", 300), ("LOOP_CAP", 40),
                         ("TORCH_BATCH", 20)):
         monkeypatch.setattr(bench, name, value)
-    monkeypatch.setattr(bench, "COMPLICATIONS", (("lane blocks (LANES=32)", {"blocks": False}, "fk", 64, False),
-                                                 ("streaming stores", {"stream": False}, "fk", 64, True)))
+    monkeypatch.setattr(bench, "COMPLICATIONS", (("lane blocks", {}, {"blocks": False}, "fk", 64, False),
+                                                 ("streaming stores", {}, {"stream": False}, "fk", 64, True),
+                                                 ("threads", {"threads": True}, {}, "jacobian", 70, False)))
     args = type("Args", (), {"robots": "ur5", "batch": "1,3", "quantities": "fk,jacobian", "core_repeats": 2,
                              "out": str(tmp_path)})()
     assert bench.main(args) == 0

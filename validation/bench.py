@@ -40,8 +40,9 @@ robots load with ``mimic=False`` so that all systems evaluate the same joints):
    it earns >= 15% (``EARNS``) at the batch sizes it targets against the
    plain variant built from the same source with it off
    (``finite_screw.evaluators.numba.NumbaEvaluator(model, blocks=False |
-   sincos="libm" | stream=False | stream="always")``). The gain is the
-   median of plain / default.
+   sincos="libm" | stream=False | stream="always" | entry=False)``; numba's
+   threads, off by default, are timed the same way: ``threads=True``
+   against the default). The gain is the median of without / with.
 
 Only public names are used: ``Robot``, ``Robot.evaluator``,
 ``NumbaEvaluator``'s variants, the drop-in's and pytorch-kinematics' APIs, and
@@ -238,49 +239,61 @@ def _large_batch(name, robot, Q, ee, pin, quantities, repeats, progress):
     return rows
 
 
-#: Each complication's A/B: (label, variant keywords, quantity, batch, with out=).
+#: Each complication's A/B: (label, keywords with it, keywords without it,
+#: quantity, batch, with out=). The keywords build
+#: ``NumbaEvaluator(model, **keywords)``; ``{}`` is the default evaluator.
 COMPLICATIONS = (
-    ("lane blocks (LANES=32)", {"blocks": False}, "fk", 1000, False),
-    ("lane blocks (LANES=32)", {"blocks": False}, "fk", LARGE, False),
-    ("lane blocks (LANES=32)", {"blocks": False}, "jacobian", 1000, False),
-    ("lane blocks (LANES=32)", {"blocks": False}, "jacobian", LARGE, False),
-    ("polynomial sin/cos (_sincos)", {"sincos": "libm"}, "fk", LARGE, False),
-    ("polynomial sin/cos (_sincos)", {"sincos": "libm"}, "jacobian", LARGE, False),
-    ("polynomial sin/cos (_sincos)", {"sincos": "libm"}, "fk", "(nq,)", False),
-    ("streaming stores", {"stream": False}, "fk", LARGE, False),
-    ("streaming stores", {"stream": False}, "fk", 100_000, True),
-    ("no streaming into fresh pages (FRESH_PAGES_BYTES)", {"stream": "always"}, "fk", 100_000, False),
+    ("lane blocks (LANES=32)", {}, {"blocks": False}, "fk", 32, False),
+    ("lane blocks (LANES=32)", {}, {"blocks": False}, "fk", 1000, False),
+    ("lane blocks (LANES=32)", {}, {"blocks": False}, "fk", LARGE, False),
+    ("lane blocks (LANES=32)", {}, {"blocks": False}, "jacobian", 32, False),
+    ("lane blocks (LANES=32)", {}, {"blocks": False}, "jacobian", LARGE, False),
+    ("polynomial sin/cos (_sincos)", {}, {"sincos": "libm"}, "fk", LARGE, False),
+    ("polynomial sin/cos (_sincos)", {}, {"sincos": "libm"}, "jacobian", LARGE, False),
+    ("polynomial sin/cos (_sincos)", {}, {"sincos": "libm"}, "fk", "(nq,)", False),
+    ("streaming stores", {}, {"stream": False}, "fk", LARGE, False),
+    ("streaming stores", {}, {"stream": False}, "fk", 100_000, True),
+    ("no streaming into fresh pages (FRESH_PAGES_BYTES)", {}, {"stream": "always"}, "fk", 100_000, False),
+    ("calls without numba's type dispatch (entry points)", {}, {"entry": False}, "fk", "(nq,)", False),
+    ("calls without numba's type dispatch (entry points)", {}, {"entry": False}, "jacobian", "(nq,)", False),
+    ("calls without numba's type dispatch (entry points)", {}, {"entry": False}, "fk", 2, False),
+    ("numba threads (threads=True, off by default)", {"threads": True}, {}, "fk", 1000, False),
+    ("numba threads (threads=True, off by default)", {"threads": True}, {}, "fk", LARGE, False),
+    ("numba threads (threads=True, off by default)", {"threads": True}, {}, "jacobian", LARGE, False),
 )
 
 
-def _complications(name, robot, Q, ee, quantities, repeats, progress):
-    """Section 4: the default evaluator against each plain variant."""
+def _evaluator(robot, keywords):
     from finite_screw.evaluators.numba import NumbaEvaluator
 
+    return robot.evaluator("numba") if not keywords else NumbaEvaluator(robot.model, **keywords)
+
+
+def _complications(name, robot, Q, ee, quantities, repeats, progress):
+    """Section 4: each complication on against off, alternating."""
     rows = []
-    default = robot.evaluator("numba")
     F = len(robot.frame_names)
-    for label, variant, quantity, B, use_out in COMPLICATIONS:
+    for label, on, off, quantity, B, use_out in COMPLICATIONS:
         if quantity not in quantities:
             continue
-        plain = NumbaEvaluator(robot.model, **variant)
+        with_it, without = _evaluator(robot, on), _evaluator(robot, off)
         one = B == "(nq,)"
         n = 1 if one else B
         Qb = np.ascontiguousarray(Q[0] if one else _rows(Q, n))
         if quantity == "fk":
             out_a = np.empty((n, F, 4, 4)) if use_out else None
             out_b = np.empty((n, F, 4, 4)) if use_out else None
-            a = lambda: default.forward_kinematics(Qb, None, out_a)  # noqa: E731
-            b = lambda: plain.forward_kinematics(Qb, None, out_b)  # noqa: E731
+            a = lambda: with_it.forward_kinematics(Qb, None, out_a)  # noqa: E731
+            b = lambda: without.forward_kinematics(Qb, None, out_b)  # noqa: E731
         else:
-            a = lambda: default.jacobian(Qb, ee, REFERENCE)  # noqa: E731
-            b = lambda: plain.jacobian(Qb, ee, REFERENCE)  # noqa: E731
+            a = lambda: with_it.jacobian(Qb, ee, REFERENCE)  # noqa: E731
+            b = lambda: without.jacobian(Qb, ee, REFERENCE)  # noqa: E731
         p = pair(a, n, b, n, repeats)
         shape = "(nq,)" if one else f"({B}, nq)" + (" out=" if use_out else "")
-        off = ", ".join(f"{k}={v!r}" for k, v in variant.items())
-        rows.append(_row("complications", name, quantity, shape, "default", f"plain ({off})", p,
+        kw = lambda d: ", ".join(f"{k}={v!r}" for k, v in d.items()) or "default"  # noqa: E731
+        rows.append(_row("complications", name, quantity, shape, f"with ({kw(on)})", f"without ({kw(off)})", p,
                          need=EARNS, note=label))
-        progress(f"  {name} {label:48s} {quantity:8s} {shape:16s} gain {p['ratio']:.3f}")
+        progress(f"  {name} {label:52s} {quantity:8s} {shape:16s} gain {p['ratio']:.3f}")
         del a, b
     return rows
 
@@ -460,7 +473,7 @@ _SECTIONS = {
     "small batches": "Small batches: ours vs Pinocchio's loop over the same configurations (target >= 1x)",
     "batch 1e4": "Batch 1e4: ours vs Pinocchio's loops (target >= 3x) and vs the write floor (target <= 2)",
     "torch": "Torch CPU, batch 1000: the drop-in vs pytorch-kinematics (target >= 10x)",
-    "complications": f"Complications: default vs the plain variant (stays if the gain is >= {EARNS:g}x)",
+    "complications": f"Complications: with vs without, alternating (earns its place if the gain is >= {EARNS:g}x)",
 }
 
 

@@ -48,19 +48,32 @@ paying off, and the switch that turns it off for that row:
 - **streaming stores** for FK results of ``STREAM_MIN_BYTES`` or more
   (``stream=False``): they skip reading each cache line before overwriting
   it, but lose where the kernel has just zeroed a fresh page, so not into our
-  own arrays above ``FRESH_PAGES_BYTES``.
+  own arrays above ``FRESH_PAGES_BYTES`` (``stream="always"``). This, and
+  only this, reaches below numba's public API: an ``intrinsic`` built with
+  ``numba.core.cgutils`` and llvmlite;
+- **calls without numba's type dispatch** (``entry=False``): the evaluator
+  checks the types itself and calls the compiled entry point of each
+  one-signature kernel (``_entry``, a dispatcher internal, with the
+  dispatcher as its fallback). It pays at one configuration and small
+  batches, where the dispatch is a large part of a call.
 
-Batches of ``PARALLEL_MIN_BATCH`` or more are split over numba's threads
-(``numba.set_num_threads`` / ``NUMBA_NUM_THREADS``); smaller ones run a
-serial kernel (no thread-pool launch), and one configuration ``(nq,)`` a lean
-call with three arguments.
+What went, because it did not earn its place (the measured gains are in
+results/benchmark.md of the run that removed it): a scratch buffer shared
+between calls (unsafe without the GIL; one allocation per call instead).
+
+Calls. One configuration ``(nq,)`` and small ``(B, nq)`` batches take lean
+paths (a few checks, one allocation, one kernel call). Every batch runs on
+the calling thread by default; ``NumbaEvaluator(model, threads=True)`` splits
+batches of ``PARALLEL_MIN_BATCH`` or more over numba's threads (it pays on
+idle cores only: on a loaded machine one descheduled thread stalls the whole
+call; the core bench times it beside the serial default).
 
 Threads. Nothing is shared and mutable: every call allocates its own scratch,
-and an evaluator's plan caches only grow (a plan is a pure function of its
-key). The serial kernels release the GIL (``nogil``), so threads calling one
-robot, or several, run them concurrently; the parallel kernels keep it, so
-that two of them never launch numba's thread pool at once (its ``workqueue``
-layer is not thread-safe).
+the packed model arrays are never written, and an evaluator's plan caches
+only grow (a plan is a pure function of its key). The serial kernels release
+the GIL (``nogil``), so threads calling one robot, or several, run them side
+by side; the parallel kernels keep it, so that two of them never launch
+numba's thread pool at once (its ``workqueue`` layer is not thread-safe).
 
 Layout. A model is packed, per plan, into one float64 array of ``_NP``
 columns: a header row ``(N, L, reference, polynomial sin/cos, blocks)``, the
@@ -92,13 +105,13 @@ from .._vec import as_float_array
 from ..errors import InvalidInputError
 from ..model import BALL, FIXED, FLOATING, PLANAR, PRISMATIC, REFERENCES, REVOLUTE, Model, check_reference
 from ..screw import FiniteScrew
-from ..settings import check_out, check_output_bytes
+from ..settings import _SMALL_BYTES, check_out, check_output_bytes
 
 __all__ = ["NumbaEvaluator", "LANES", "BLOCK_MIN_BATCH", "PARALLEL_MIN_BATCH", "STREAM_MIN_BYTES",
            "FRESH_PAGES_BYTES", "SINCOS_LIMIT"]
 
-#: Batches at least this large run on all numba threads; smaller ones on the
-#: calling thread (a parallel launch costs several microseconds).
+#: With ``threads=True``, batches at least this large run on all numba threads
+#: (a parallel launch costs several microseconds).
 PARALLEL_MIN_BATCH = 64
 #: Configurations evaluated together in one SIMD block.
 LANES = 32
@@ -517,6 +530,27 @@ def _frame_pose(P, plan, H, r):
 
 
 @_jit
+def _write_one(P, plan, H, out):
+    """One configuration's poses into ``out (K, 4, 4)``, plan slot by slot;
+    nodes below fixed joints share a row: ``T(h)`` once for them all."""
+    last = -1
+    R, t = _pose((1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    for r in range(plan.shape[0]):
+        s = int(plan[r, _SLOT])
+        if s < 0:
+            continue
+        row = int(plan[r, _ROW])
+        if row != last:
+            R, t = _pose(_row(H, row, 0, 8))
+            last = row
+        Rf, p = _times_M(R, t, _row(P, int(plan[r, _NODE]), _M, 12))
+        out[s, 0, 0], out[s, 0, 1], out[s, 0, 2], out[s, 0, 3] = Rf[0], Rf[1], Rf[2], p[0]
+        out[s, 1, 0], out[s, 1, 1], out[s, 1, 2], out[s, 1, 3] = Rf[3], Rf[4], Rf[5], p[1]
+        out[s, 2, 0], out[s, 2, 1], out[s, 2, 2], out[s, 2, 3] = Rf[6], Rf[7], Rf[8], p[2]
+        out[s, 3, 0], out[s, 3, 1], out[s, 3, 2], out[s, 3, 3] = 0.0, 0.0, 0.0, 1.0
+
+
+@_jit
 def _jacobian_columns_one(P, plan, H, ref, out):
     """One configuration's Jacobian ``out (6, nv)`` of the plan's last node,
     ``H`` its chain (``_chain_one``)."""
@@ -687,31 +721,28 @@ def _write_rows_streaming(flat, T, b0, nb, K):
 @_jit_block
 def _fk_range(Q, start, stop, m, out, mode):
     """FK of configurations ``start .. stop-1`` into ``out (B, K, 4, 4)``: in
-    lane blocks if ``mode & _BLOCKS``, else one configuration at a time; with
-    streaming stores if ``mode & _STREAM``. A status code."""
+    lane blocks if ``mode & _BLOCKS`` (with streaming stores if ``mode &
+    _STREAM``), else one configuration at a time, in registers. A status code."""
     P, plan = _unpack(m)
     N, L, poly = P.shape[0], plan.shape[0], m[0, _H_POLY] != 0.0
-    blocks, stream = (mode & _BLOCKS) != 0, (mode & _STREAM) != 0
+    status = _OK
+    if (mode & _BLOCKS) == 0:
+        H1, CS = _scratch_one(N, L)
+        for b in range(start, stop):
+            st = _chain_one(Q[b], plan, P, H1, CS, poly)
+            status = max(status, st)
+            if st != _NONFINITE:
+                _write_one(P, plan, H1, out[b])
+        return status
+    stream = (mode & _STREAM) != 0
     K = out.shape[1]
     T = np.empty(K * 12 * LANES)  # a block's poses, lane-last
     flat = out.reshape(out.size)
-    status = _OK
-    if blocks:
-        H, S = _scratch_block(N)
-        Qt = np.zeros(Q.shape[1] * LANES)
-        step = LANES
-    else:
-        H, CS = _scratch_one(N, L)
-        step = 1
-    for b0 in range(start, stop, step):
-        nb = min(step, stop - b0)
-        if blocks:
-            status = max(status, _chain_block(Q, b0, nb, plan, P, H, S, Qt, poly))
-        else:
-            st = _chain_one(Q[b0], plan, P, H, CS, poly)
-            status = max(status, st)
-            if st == _NONFINITE:
-                continue
+    H, S = _scratch_block(N)
+    Qt = np.zeros(Q.shape[1] * LANES)
+    for b0 in range(start, stop, LANES):
+        nb = min(LANES, stop - b0)
+        status = max(status, _chain_block(Q, b0, nb, plan, P, H, S, Qt, poly))
         for r in range(L):
             slot = int(plan[r, _SLOT])
             if slot < 0:
@@ -721,16 +752,12 @@ def _fk_range(Q, start, stop, m, out, mode):
             if row == N:  # below the root's fixed joints: T(identity) @ M = M, exactly
                 for b in range(nb):
                     _set_pose(Ts, 0, b, Mi[0:3] + Mi[4:7] + Mi[8:11], (Mi[3], Mi[7], Mi[11]))
-            elif blocks:
-                Hi = H[row]
-                for b in range(nb):  # T_world_i = T(h_chain) @ M_i
-                    R, p = _pose(_lane(Hi, b))
-                    Rf, pf = _times_M(R, p, Mi)
-                    _set_pose(Ts, 0, b, Rf, pf)
-            else:
-                R, p = _pose(_row(H, row, 0, 8))
+                continue
+            Hi = H[row]
+            for b in range(nb):  # T_world_i = T(h_chain) @ M_i
+                R, p = _pose(_lane(Hi, b))
                 Rf, pf = _times_M(R, p, Mi)
-                _set_pose(Ts, 0, 0, Rf, pf)
+                _set_pose(Ts, 0, b, Rf, pf)
         if stream:
             _write_rows_streaming(flat, T, b0, nb, K)
         else:
@@ -810,10 +837,11 @@ def _jacobian_range(Q, start, stop, m, out, mode):
 
 
 # ---------------------------------------------------------------------- entry points
-# One signature each: C-contiguous float64 arrays, which the evaluator below
-# guarantees (another layout would compile another copy).
+# One signature each (compiled once, when this module is first imported, and
+# cached on disk): q of any layout, the rest C-contiguous float64 arrays,
+# which the evaluator below guarantees.
 
-_Q, _MODEL = float64[:, ::1], float64[:, ::1]
+_Q, _MODEL = float64[:, :], float64[:, ::1]  # q: any layout
 _OUT_FK, _OUT_J = float64[:, :, :, ::1], float64[:, :, ::1]
 
 
@@ -824,17 +852,8 @@ def _fk_one(q, m, out):
     P, plan = _unpack(m)
     H, CS = _scratch_one(P.shape[0], plan.shape[0])
     status = _chain_one(q, plan, P, H, CS, m[0, _H_POLY] != 0.0)
-    if status == _NONFINITE:
-        return status
-    for r in range(plan.shape[0]):
-        s = int(plan[r, _SLOT])
-        if s < 0:
-            continue
-        Rf, p = _frame_pose(P, plan, H, r)
-        out[s, 0, 0], out[s, 0, 1], out[s, 0, 2], out[s, 0, 3] = Rf[0], Rf[1], Rf[2], p[0]
-        out[s, 1, 0], out[s, 1, 1], out[s, 1, 2], out[s, 1, 3] = Rf[3], Rf[4], Rf[5], p[1]
-        out[s, 2, 0], out[s, 2, 1], out[s, 2, 2], out[s, 2, 3] = Rf[6], Rf[7], Rf[8], p[2]
-        out[s, 3, 0], out[s, 3, 1], out[s, 3, 2], out[s, 3, 3] = 0.0, 0.0, 0.0, 1.0
+    if status != _NONFINITE:
+        _write_one(P, plan, H, out)
     return status
 
 
@@ -935,61 +954,99 @@ def pack(P: np.ndarray, plan: np.ndarray, reference: int = 0, poly: bool = True)
 # ---------------------------------------------------------------------- the bound evaluator
 
 
+def _entry(kernel):
+    """The compiled function behind a one-signature dispatcher: called
+    without numba's type dispatch (the callers guarantee the types). The one
+    use of a numba internal, kept because the core bench's row for it earns
+    it at one configuration (module docstring); the dispatcher itself if
+    that internal moves."""
+    try:
+        return kernel.overloads[kernel.signatures[0]].entry_point
+    except (AttributeError, IndexError, KeyError):  # pragma: no cover - another numba
+        return kernel
+
+
 class NumbaEvaluator:
     """The compiled kernels bound to one :class:`~finite_screw.model.Model`,
     with the interface of every evaluator (docs/model.md):
     ``forward_kinematics(q, frames, out)``, ``jacobian(q, frame, reference,
     out)``, ``jacobian_and_pose(q, frame, reference)``.
 
-    The keyword arguments turn one complication off each, for the core
+    ``threads=True`` splits batches of ``PARALLEL_MIN_BATCH`` or more over
+    numba's threads (``numba.set_num_threads``); the default runs every call
+    on the calling thread, with the GIL released, so that a caller's own
+    threads run side by side (module docstring).
+
+    The other keyword arguments turn one complication off each, for the core
     benchmark's A/B rows (module docstring): ``blocks=False`` (one
     configuration at a time), ``sincos="libm"``, ``stream=False`` (ordinary
-    stores), ``stream="always"`` (streaming stores also into fresh pages).
-    Users keep the defaults.
+    stores), ``stream="always"`` (streaming stores also into fresh pages),
+    ``entry=False`` (calls through numba's dispatcher). Users keep the defaults.
     """
 
     name = "numba"
 
-    def __init__(self, model: Model, *, blocks: bool = True, sincos: str = "poly", stream: bool = True):
+    def __init__(self, model: Model, *, threads: bool = False, blocks: bool = True, sincos: str = "poly",
+                 stream=True, entry: bool = True):
         if sincos not in ("poly", "libm"):
             raise InvalidInputError(f"sincos: expected 'poly' or 'libm', got {sincos!r}")
         if stream not in (True, False, "always"):
             raise InvalidInputError(f"stream: expected True, False or 'always', got {stream!r}")
         self.model = model
         self.nq, self.nv = model.nq, model.nv
-        self.blocks, self.stream, self.poly = bool(blocks), stream, sincos == "poly"
+        self.threads, self.blocks, self.stream, self.poly = bool(threads), bool(blocks), stream, sincos == "poly"
+        call = _entry if entry else (lambda kernel: kernel)
+        self._k = {name: call(kernel) for name, kernel in (
+            ("fk_one", _fk_one), ("jacobian_one", _jacobian_one), ("fk_serial", _fk_serial),
+            ("jacobian_serial", _jacobian_serial))}
         self.P = pack_parameters(model)
         F = len(model.frame_names)
         self._all = pack(self.P, make_plan(model, model.frame_node, slots=True), poly=self.poly)
         self._shape_all = (F, 4, 4)
         self._frame_plans: dict = {}  # frames -> (packed, K, index); only grows
         self._jacobian_plans: dict = {}  # (frame, reference) -> packed; only grows
+        # The largest batch the lean paths take: serial, and small enough for no memory check.
+        self._lean_fk = min(PARALLEL_MIN_BATCH if self.threads else 2**62, _SMALL_BYTES // (F * 128 or 1))
+        self._lean_jacobian = min(PARALLEL_MIN_BATCH if self.threads else 2**62,
+                                  _SMALL_BYTES // (6 * 8 * self.nv or 1))
         self.forward_kinematics = self._lean_forward_kinematics()
+        self.jacobian = self._lean_jacobian_call()
+
+    def _mode(self, B: int) -> int:
+        return _BLOCKS if self.blocks and B >= BLOCK_MIN_BATCH else 0
 
     # ------------------------------------------------------------------ FK
 
     def _lean_forward_kinematics(self):
-        """``forward_kinematics`` with a lean path for one configuration (a
-        float64 array of shape (nq,), all frames): two checks, one
-        allocation, one call, every name a closure variable (faster than
-        attributes)."""
-        kernel, m, raise_ = _fk_one, self._all, self._raise
-        shape_q, shape_out, ndarray, float64_, empty = (self.nq,), self._shape_all, np.ndarray, _FLOAT64, np.empty
+        """``forward_kinematics`` with lean paths for a float64 array of all
+        frames: one configuration ``(nq,)``, or a small ``(B, nq)`` batch:
+        a few checks, one allocation, one call, every name a closure variable
+        (faster than attributes)."""
+        one, serial, m, raise_ = self._k["fk_one"], self._k["fk_serial"], self._all, self._raise
+        nq, shape_q, shape_out = self.nq, (self.nq,), self._shape_all
+        ndarray, float64_, empty, lean, mode = np.ndarray, _FLOAT64, np.empty, self._lean_fk, self._mode
         general = self._forward_kinematics
 
         def forward_kinematics(q, frames=None, out=None):
-            if out is None and frames is None and type(q) is ndarray and q.dtype is float64_ and q.shape == shape_q:
-                out = empty(shape_out)
-                if kernel(q, m, out):
-                    raise_(q)
-                return out
+            if out is None and frames is None and type(q) is ndarray and q.dtype is float64_:
+                shape = q.shape
+                if shape == shape_q:
+                    out = empty(shape_out)
+                    if one(q, m, out):
+                        raise_(q)
+                    return out
+                if len(shape) == 2 and shape[1] == nq and shape[0] <= lean:
+                    out = empty((shape[0],) + shape_out)
+                    if serial(q, m, out, mode(shape[0])):
+                        raise_(q)
+                    return out
             return general(q, frames, out)
 
         return forward_kinematics
 
     def _forward_kinematics(self, q, frames, out=None) -> np.ndarray:
-        """FK of any batch: the serial kernel below ``PARALLEL_MIN_BATCH``, the
-        parallel one above; a frame subset through its own plan."""
+        """FK of any batch (``threads``: the parallel kernel from
+        ``PARALLEL_MIN_BATCH`` up); a frame subset through its own plan."""
         if frames is None:
             m, K, index = self._all, self._shape_all[0], None
         else:
@@ -1001,14 +1058,14 @@ class NumbaEvaluator:
             check_output_bytes("forward_kinematics", batch, inner)
         else:
             check_out(out, batch + inner, q)
-        Q = self._rows(q)
+        Q = q.reshape(math.prod(batch), self.nq)
         B = Q.shape[0]
         direct = out is not None and index is None  # the kernel writes into the caller's array
         result = out.reshape((B, K, 4, 4)) if direct else np.empty((B, K, 4, 4))
         stream = (self.stream is not False and result.nbytes >= STREAM_MIN_BYTES
                   and (direct or result.nbytes < FRESH_PAGES_BYTES or self.stream == "always"))
-        mode = (_STREAM if stream else 0) | (_BLOCKS if self.blocks and B >= BLOCK_MIN_BATCH else 0)
-        kernel = _fk_parallel if B >= PARALLEL_MIN_BATCH else _fk_serial
+        mode = (_STREAM if stream else 0) | self._mode(B)
+        kernel = _fk_parallel if self.threads and B >= PARALLEL_MIN_BATCH else self._k["fk_serial"]
         if kernel(Q, m, result, mode):
             self._raise(q)
         if direct:
@@ -1054,26 +1111,48 @@ class NumbaEvaluator:
             self._jacobian_plans[key] = hit
         return hit
 
-    def jacobian(self, q, frame, reference: str = "world", out=None) -> np.ndarray:
-        """The frame Jacobian ``(..., 6, nv)`` in ``reference``."""
-        m = self._jacobian_plan(frame, reference)
-        if out is None and type(q) is np.ndarray and q.dtype is _FLOAT64 and q.shape == (self.nq,):
-            out = np.empty((6, self.nv))  # one configuration: the lean path
-            if _jacobian_one(q, m, out):
-                self._raise(q)
-            return out
+    def _lean_jacobian_call(self):
+        """``jacobian`` with the lean paths of ``forward_kinematics``."""
+        one, serial, plans, plan_of, raise_ = (self._k["jacobian_one"], self._k["jacobian_serial"],
+                                               self._jacobian_plans, self._jacobian_plan, self._raise)
+        nq, shape_q, shape_out = self.nq, (self.nq,), (6, self.nv)
+        ndarray, float64_, empty, lean, mode = np.ndarray, _FLOAT64, np.empty, self._lean_jacobian, self._mode
+        general = self._jacobian
+
+        def jacobian(q, frame, reference="world", out=None):
+            try:
+                m = plans[(frame, reference)]
+            except (KeyError, TypeError):
+                m = plan_of(frame, reference)
+            if out is None and type(q) is ndarray and q.dtype is float64_:
+                shape = q.shape
+                if shape == shape_q:
+                    out = empty(shape_out)
+                    if one(q, m, out):
+                        raise_(q)
+                    return out
+                if len(shape) == 2 and shape[1] == nq and shape[0] <= lean:
+                    out = empty((shape[0],) + shape_out)
+                    if serial(q, m, out, mode(shape[0])):
+                        raise_(q)
+                    return out
+            return general(q, m, out)
+
+        return jacobian
+
+    def _jacobian(self, q, m, out=None) -> np.ndarray:
+        """The Jacobian of any batch, ``m`` its packed plan."""
         q = self._as_q(q)
         batch = q.shape[:-1]
         if out is None:
             check_output_bytes("jacobian", batch, (6, self.nv))
         else:
             check_out(out, batch + (6, self.nv), q)
-        Q = self._rows(q)
+        Q = q.reshape(math.prod(batch), self.nq)
         B = Q.shape[0]
         result = np.empty((B, 6, self.nv)) if out is None else out.reshape((B, 6, self.nv))
-        mode = _BLOCKS if self.blocks and B >= BLOCK_MIN_BATCH else 0
-        kernel = _jacobian_parallel if B >= PARALLEL_MIN_BATCH else _jacobian_serial
-        if kernel(Q, m, result, mode):
+        kernel = _jacobian_parallel if self.threads and B >= PARALLEL_MIN_BATCH else self._k["jacobian_serial"]
+        if kernel(Q, m, result, self._mode(B)):
             self._raise(q)
         return result.reshape(batch + (6, self.nv)) if out is None else out
 
@@ -1093,10 +1172,6 @@ class NumbaEvaluator:
         if q.ndim < 1 or q.shape[-1] != self.nq:
             raise InvalidInputError(f"q: expected shape (..., {self.nq}), got {q.shape}")
         return q
-
-    def _rows(self, q: np.ndarray) -> np.ndarray:
-        """``q (..., nq)`` as the C-contiguous ``(B, nq)`` the kernels take."""
-        return np.ascontiguousarray(q.reshape(math.prod(q.shape[:-1]), self.nq))
 
     def _raise(self, q):
         """A kernel reported bad input: raise what the numpy path raises."""
