@@ -4,13 +4,12 @@
   it shares no code with ``finite_screw.urdf``.
 - ``reference_fk``: every link's pose as a plain product of 4x4 matrices
   (origin @ motion down the tree, Rodrigues' formula for rotations).
-- ``PinReference``: Pinocchio on the same URDF, joints matched by *name*;
-  it converts our q (continuous joint = one angle, free-flyer
-  ``[x y z qx qy qz qw]``, planar ``[x y theta]``, mimic followers absent)
-  into Pinocchio's (continuous = ``(cos, sin)``, planar ``[x y cos sin]``) and
-  maps Pinocchio's Jacobian columns back onto ours.
-- ``sample_q``: configurations within limits, with quarter- and half-turns
-  and composite half-turns (two parallel joints summing to pi).
+- ``PinReference``: Pinocchio on the same URDF through the harness's own
+  ``PinocchioAdapter`` (joints by name; the tests use the harness's adapter,
+  not a copy), shaped for the tests.
+- ``sample_q``: the harness's sampler (``validation.sampling.sample_regime``):
+  configurations within limits, with quarter- and half-turns and composite
+  half-turns (two parallel joints summing to pi, found by ``parallel_pairs``).
 - ``fd_jacobians`` / ``integrate``: central differences of ``forward_kinematics``
   along each velocity direction (through the group exponential for
   floating and planar joints).
@@ -267,129 +266,51 @@ def import_pinocchio():
 
 
 class PinReference:
-    """Pinocchio built on the same URDF, evaluated at our configurations.
+    """Pinocchio on the same URDF through the harness's own adapter, in our robot's layout.
 
-    ``mimic``: how our robot was built. ``coupling`` says how Pinocchio plays
-    the followers when ``mimic`` is True: ``"pin"`` builds it with
-    ``mimic=True`` (a follower is a ``JointModelMimic``, nq = nv = 0, whose
-    motion Pinocchio adds, times the multiplier, into the leader's Jacobian
-    column); ``"manual"`` builds it with ``mimic=False``, sets each follower
-    to ``m q_leader + o`` and sums the follower's column, times ``m``, into
-    its leader's (for what Pinocchio's mimic refuses: chains of mimics,
-    continuous joints, a follower met before its leader).
+    ``finite_screw.validation.adapters.PinocchioAdapter`` does the work (joints
+    by name, continuous as cos/sin, ``coupling="pin"`` or ``"manual"`` for
+    mimic followers, ``floating_base``); this wrapper only gives the tests
+    their shapes: ``fk(Q)`` of every frame of ``robot`` and
+    ``jacobians(Q, frames)`` in all three references. ``source`` may be a path
+    or URDF text; its mimic leaders are spelled as the file meant first
+    (``pin_ready_xml``), since Pinocchio refuses an unknown leader.
     """
 
     REFS = ("world", "local", "local_world_aligned")
 
     def __init__(self, robot, source, *, mimic: bool, floating_base: bool = False, coupling: str = "pin"):
-        pin = self.pin = import_pinocchio()
+        from finite_screw.validation.adapters import PinocchioAdapter
+
         text = pin_ready_xml(source)
         self.tree = read_tree(text)
-        self.robot, self.mimic, self.floating_base = robot, mimic, floating_base
+        self.robot = robot
         self.coupling = coupling if mimic and self.tree.followers() else None
-        pin_mimic = self.coupling == "pin"
-        if floating_base:
-            self.model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer(), pin_mimic)
-        else:
-            self.model = pin.buildModelFromXML(text, pin_mimic)
-        self.data = self.model.createData()
-        self._ref = {"world": pin.ReferenceFrame.WORLD, "local": pin.ReferenceFrame.LOCAL,
-                     "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED}
-        # Our velocity columns and Pinocchio's, by joint name.
-        self.pin_joint = {}
-        for i in range(1, self.model.njoints):
-            self.pin_joint[self.model.names[i]] = self.model.joints[i]
-        self.columns = []  # (our column, pin column, factor)
-        for j in robot.joints:
-            pj = self.pin_joint[j.name]
-            assert (pj.nv, pj.nq) == (NV[j.type], NQ[j.type] + (j.type in ("continuous", "planar"))), \
-                (j.name, j.type, pj.shortname())
-            self.columns += [(j.v_index + k, pj.idx_v + k, 1.0) for k in range(j.nv)]
-        if self.coupling == "manual":
-            for name in self.tree.followers():
-                leader, m, _ = self.tree.resolved_mimic(name)
-                v = robot.joints[robot.joint_names.index(leader)].v_index
-                self.columns.append((v, self.pin_joint[name].idx_v, m))
+        self.adapter = PinocchioAdapter(text, mimic=mimic, joint_names=list(robot.joint_names),
+                                        floating_base=floating_base, coupling=coupling)
+        self.pin, self.model, self.data = self.adapter._pin, self.adapter.model, self.adapter.data
         # Every Pinocchio velocity is accounted for (no column silently dropped).
-        assert sorted({c[1] for c in self.columns}) == list(range(self.model.nv))
-        self.frame_id = {}
-        for name in robot.frame_names:
-            fid = self.model.getFrameId(name, pin.FrameType.BODY)
-            assert fid < self.model.nframes, name  # getFrameId answers nframes when unknown
-            self.frame_id[name] = fid
+        assert self.adapter.nv == robot.nv and self.model.nv == robot.nv + (
+            len(self.tree.followers()) if self.coupling == "manual" else 0)
 
     def pin_q(self, q) -> np.ndarray:
         """Our q (one configuration) as Pinocchio's."""
-        vals = values_by_name(self.robot, self.tree, q, self.mimic)
-        out = np.zeros(self.model.nq)
-        for name, x in vals.items():
-            pj = self.pin_joint[name]
-            if pj.nq == 0:  # a JointModelMimic: driven by its leader
-                continue
-            jtype = "floating" if name == "root_joint" else self.tree.by_name[name].type
-            k = pj.idx_q
-            if jtype == "continuous":
-                out[k : k + 2] = math.cos(x), math.sin(x)
-            elif jtype == "planar":
-                out[k : k + 4] = x[0], x[1], math.cos(x[2]), math.sin(x[2])
-            else:
-                out[k : k + pj.nq] = x
-        return out
+        return self.adapter.pin_q(np.asarray(q, float)[None])[0]
 
     def fk(self, Q) -> np.ndarray:
         """(N, nq) -> (N, F, 4, 4), frames in ``robot.frame_names`` order."""
-        pin, out = self.pin, np.empty((len(Q), len(self.robot.frame_names), 4, 4))
-        fids = [self.frame_id[n] for n in self.robot.frame_names]
-        for n, q in enumerate(Q):
-            pin.framesForwardKinematics(self.model, self.data, self.pin_q(q))
-            for k, fid in enumerate(fids):
-                out[n, k] = self.data.oMf[fid].homogeneous
-        return out
+        return self.adapter.fk(np.asarray(Q, float), list(self.robot.frame_names))
 
     def jacobians(self, Q, frames) -> dict:
         """``reference -> (N, len(frames), 6, nv)`` in our columns, from ``computeFrameJacobian``."""
-        pin, nv = self.pin, self.robot.nv
-        ours, theirs, factor = (np.array(c) for c in zip(*self.columns)) if self.columns else ([], [], [])
-        out = {r: np.zeros((len(Q), len(frames), 6, nv)) for r in self.REFS}
-        for n, q in enumerate(Q):
-            qp = self.pin_q(q)
-            for k, frame in enumerate(frames):
-                for r in self.REFS:
-                    J = pin.computeFrameJacobian(self.model, self.data, qp, self.frame_id[frame], self._ref[r])
-                    if len(self.columns):
-                        np.add.at(out[r][n, k], (slice(None), ours), J[:, theirs] * factor)
-        return out
+        Q = np.asarray(Q, float)
+        return {r: np.stack([self.adapter.jacobian(Q, f, r) for f in frames], axis=1)
+                if len(frames) else np.zeros((len(Q), 0, 6, self.robot.nv)) for r in self.REFS}
 
 
 # --------------------------------------------------------------------------
 # Configurations
 # --------------------------------------------------------------------------
-
-SPECIAL_ANGLES = (math.pi / 2, -math.pi / 2, math.pi, -math.pi)
-
-
-def joint_range(robot, j) -> tuple[float, float]:
-    """Where to sample a 1-DoF joint: its limits, cut to two turns (revolute)
-    or 2 m (prismatic); continuous joints in [-pi, pi]."""
-    if j.type == "continuous":
-        return -math.pi, math.pi
-    lo, hi = robot.lower[j.q_index], robot.upper[j.q_index]
-    cap = 2 * math.pi if j.type == "revolute" else 2.0
-    return max(lo, -cap), min(hi, cap)
-
-
-def random_quaternion(rng) -> np.ndarray:
-    x = rng.normal(size=4)
-    return x / np.linalg.norm(x)
-
-
-def special_quaternion(rng) -> np.ndarray:
-    """A quarter- or half-turn (w = 0) about a coordinate or a random axis, xyzw."""
-    axis = np.eye(3)[rng.integers(3)] if rng.random() < 0.5 else rng.normal(size=3)
-    axis = axis / np.linalg.norm(axis) * (1 if rng.random() < 0.5 else -1)
-    angle = rng.choice(SPECIAL_ANGLES)
-    return np.concatenate([math.sin(angle / 2) * axis, [math.cos(angle / 2)]])
-
 
 def parallel_pairs(robot, tree: RefTree) -> list:
     """Pairs (a, b, sign) of rotary joints of q with b directly below a (through
@@ -414,58 +335,17 @@ def parallel_pairs(robot, tree: RefTree) -> list:
 
 
 def sample_q(robot, n: int, rng, regime: str = "uniform", tree: RefTree | None = None) -> np.ndarray:
-    """``n`` configurations, ``(n, nq)``.
+    """``n`` configurations ``(n, nq)`` from the harness's own sampler
+    (``finite_screw.validation.sampling.sample_regime``): ``uniform``,
+    ``special`` (quarter/half-turns, and composite half-turns of the
+    ``parallel_pairs`` of ``tree``) or ``near_identity``."""
+    from finite_screw.validation.sampling import sample_regime
 
-    ``uniform``: uniform within limits. ``special``: the same, then each
-    rotary joint set with probability 1/2 to one of ±pi/2, ±pi that its limits
-    allow, floating joints to quarter/half-turn quaternions, and in every
-    other configuration one pair of parallel joints (``parallel_pairs``) made
-    to sum to a half-turn. ``near_identity``: every value ~1e-8.
-    """
-    Q = np.zeros((n, robot.nq))
-    pairs = parallel_pairs(robot, tree) if (regime == "special" and tree is not None) else []
-    by_name = {j.name: j for j in robot.joints}
-    for row in range(n):
-        q = Q[row]
-        for j in robot.joints:
-            k = j.q_index
-            if j.type == "floating":
-                if regime == "near_identity":
-                    q[k : k + 7] = np.concatenate([1e-8 * rng.normal(size=3), [0, 0, 0, 1] + 1e-8 * rng.normal(size=4)])
-                    q[k + 3 : k + 7] /= np.linalg.norm(q[k + 3 : k + 7])
-                else:
-                    quat = special_quaternion(rng) if (regime == "special" and rng.random() < 0.5) else random_quaternion(rng)
-                    q[k : k + 7] = np.concatenate([rng.uniform(-1, 1, 3), quat])
-            elif j.type == "planar":
-                if regime == "near_identity":
-                    q[k : k + 3] = 1e-8 * rng.normal(size=3)
-                else:
-                    th = rng.choice(SPECIAL_ANGLES) if (regime == "special" and rng.random() < 0.5) else rng.uniform(-math.pi, math.pi)
-                    q[k : k + 3] = rng.uniform(-1, 1), rng.uniform(-1, 1), th
-            else:
-                lo, hi = joint_range(robot, j)
-                if regime == "near_identity":
-                    q[k] = np.clip(1e-8 * rng.normal(), lo, hi)
-                    continue
-                q[k] = rng.uniform(lo, hi)
-                if regime == "special" and j.type != "prismatic" and rng.random() < 0.5:
-                    fits = [a for a in SPECIAL_ANGLES if lo <= a <= hi]
-                    if fits:
-                        q[k] = rng.choice(fits)
-        if pairs and row % 2 == 0:
-            a, b, sign = pairs[rng.integers(len(pairs))]
-            ja, jb = by_name[a], by_name[b]
-            (lo_a, hi_a), (lo_b, hi_b) = joint_range(robot, ja), joint_range(robot, jb)
-            for target in rng.permutation([math.pi, -math.pi]):
-                # q_a + sign q_b = target with both within limits: q_a in
-                # [lo_a, hi_a] and in target - sign [lo_b, hi_b].
-                ends = sorted((target - sign * lo_b, target - sign * hi_b))
-                lo, hi = max(lo_a, ends[0]), min(hi_a, ends[1])
-                if lo <= hi:
-                    q[ja.q_index] = rng.uniform(lo, hi)
-                    q[jb.q_index] = sign * (target - q[ja.q_index])
-                    break
-    return Q
+    pairs = []
+    if regime == "special" and tree is not None:
+        at = {j.name: j.q_index for j in robot.joints}
+        pairs = [(at[a], at[b], sign) for a, b, sign in parallel_pairs(robot, tree)]
+    return sample_regime(robot.joint_types, robot.lower, robot.upper, n, rng, regime, pairs)
 
 
 # --------------------------------------------------------------------------

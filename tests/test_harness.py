@@ -130,6 +130,48 @@ def test_attribution_blames_no_one_otherwise(pattern):
     assert set(blame.values()) == {None}
 
 
+def test_majority_names_the_outlier_among_five_systems():
+    """The 1e-6 case: four float64 systems agree; the float32-parse peer agrees with
+    everyone (its tolerance is 1e-5), the wrong one only with it."""
+    systems = ["finite-screw", "pinocchio", "mujoco", "drake", "pytorch-kinematics", "wrong"]
+    agrees = {frozenset((a, b)): not ("wrong" in (a, b) and "pytorch-kinematics" not in (a, b))
+              for i, a in enumerate(systems) for b in systems[i + 1:]}
+    assert compare.find_outliers(agrees) == {"wrong"}
+    blame = compare.attribute_outliers(agrees)
+    assert blame[frozenset(("finite-screw", "wrong"))] == "wrong"
+    assert blame[frozenset(("pytorch-kinematics", "wrong"))] is None  # that pair agrees
+
+
+def test_majority_is_not_a_tie():
+    # a~b, c~d, nothing else: two groups of two among four, no strict majority.
+    s = "abcd"
+    agrees = {frozenset((x, y)): {x, y} in ({"a", "b"}, {"c", "d"})
+              for i, x in enumerate(s) for y in s[i + 1:]}
+    assert compare.find_outliers(agrees) == set()
+    # a~b, b~c, a!~c: two majorities of two, ambiguous.
+    agrees = {frozenset("ab"): True, frozenset("bc"): True, frozenset("ac"): False}
+    assert compare.find_outliers(agrees) == set()
+
+
+def test_tolerance_classes_are_the_looser_of_the_pair():
+    tol = compare.Tolerances(classes=(("pk", "float32-parse"),))
+    assert tol.of("mujoco", "drake", "fk_position") == compare.FK_TOL
+    assert tol.of("mujoco", "drake", "jacobian_world") == compare.JAC_TOL
+    assert tol.of("mujoco", "pk", "jacobian_world") == compare.PK_TOL
+    assert compare.TOLERANCE_CLASSES["float64"] == {"fk": 1e-10, "jacobian": 1e-9}
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda T: T * np.nan, "non-finite"),
+    (lambda T: T[..., :3, :], "shape"),
+    (lambda T: T * np.where(np.eye(4) > 0, 0.5, 1.0), "not a rigid transform"),  # cos(q) I
+])
+def test_pose_checks(make, words):
+    T = np.tile(np.eye(4), (2, 3, 1, 1))
+    assert compare.check_poses(T, (2, 3, 4, 4), ["a", "b", "c"]) is None
+    assert words in compare.check_poses(make(T), (2, 3, 4, 4), ["a", "b", "c"])
+
+
 def test_attribution_needs_three_systems():
     blame = compare.attribute_outliers({frozenset({"a", "b"}): False})
     assert blame == {frozenset({"a", "b"}): None}

@@ -1,15 +1,19 @@
-"""The cross-validation harness: finite-screw against Pinocchio and pytorch-kinematics.
+"""The cross-validation harness: finite-screw against Pinocchio, MuJoCo, Drake,
+pytorch-kinematics, and any library behind the public adapter protocol.
 
 >>> import finite_screw.validation as validation
 >>> validation.assert_agrees("panda")          # raises AssertionError on disagreement
->>> result = validation.run_validation("panda,tiago", configs=64)
+>>> result = validation.run_validation("panda,tiago", configs=64,
+...                                    peers=("pinocchio", "mujoco", "drake", "my_fk:MyFK"))
 >>> validation.write_report(result, "results")  # agreement.{md,csv,json,png}
 
-Modules: ``adapters`` (one per system, same interface), ``sampling``
-(seeded configurations with their regime), ``compare`` (metrics,
-tolerances, outlier attribution), ``harness`` (the run), ``report``
-(the files). The peers are imported only when used:
-``pip install 'finite-screw[validation]'``.
+Modules: ``adapters`` (the protocol in ``adapters.base``, one module per
+system, the registry of names / entry points / ``module:Class``),
+``sampling`` (seeded configurations with their regime), ``compare`` (metrics,
+tolerance classes, outlier votes, fault checks), ``harness`` (the run and its
+quantity table), ``sweep`` (serial, worker processes, Dask), ``report`` (the
+files), ``bench_peers`` (the "peers" bench suite). The peers are imported only
+when used: ``pip install 'finite-screw[validation]'``.
 """
 
 from .harness import Result, assert_agrees, resolve_robots, run_validation

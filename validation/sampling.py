@@ -33,7 +33,8 @@ import numpy as np
 
 from .adapters.base import q_width
 
-__all__ = ["REGIMES", "HALF_TURNS", "Samples", "joint_ranges", "sample"]
+__all__ = ["REGIMES", "HALF_TURNS", "Samples", "joint_ranges", "sample", "TEST_REGIMES", "sample_regime",
+           "rotary_range"]
 
 REGIMES = ("zero", "limits", "half_turn", "uniform")
 
@@ -146,3 +147,99 @@ def sample(joint_types, lower, upper, n: int, seed: int) -> Samples:
             Q[:, k:k + 4] = quat
         k += w
     return Samples(Q=Q, regimes=regimes, seed=seed)
+
+
+# --------------------------------------------------------------------------
+# Per-row regimes for tests: one regime for the whole batch, a caller's rng.
+
+#: The regimes of :func:`sample_regime` (the tests parametrize over them).
+TEST_REGIMES = ("uniform", "special", "near_identity")
+SPECIAL_ANGLES = (np.pi / 2, -np.pi / 2, np.pi, -np.pi)
+
+
+def rotary_range(joint_type: str, lower: float, upper: float) -> tuple[float, float]:
+    """Where :func:`sample_regime` draws a 1-DoF joint: its limits, cut to two turns
+    (revolute) or 2 m (prismatic); continuous joints in ``[-pi, pi]``."""
+    if joint_type == "continuous":
+        return -np.pi, np.pi
+    cap = 2 * np.pi if joint_type == "revolute" else 2.0
+    return max(lower, -cap), min(upper, cap)
+
+
+def _random_quaternion(rng) -> np.ndarray:
+    x = rng.normal(size=4)
+    return x / np.linalg.norm(x)
+
+
+def _special_quaternion(rng) -> np.ndarray:
+    """A quarter- or half-turn (w = 0) about a coordinate or a random axis, xyzw."""
+    axis = np.eye(3)[rng.integers(3)] if rng.random() < 0.5 else rng.normal(size=3)
+    axis = axis / np.linalg.norm(axis) * (1 if rng.random() < 0.5 else -1)
+    angle = rng.choice(SPECIAL_ANGLES)
+    return np.concatenate([np.sin(angle / 2) * axis, [np.cos(angle / 2)]])
+
+
+def sample_regime(joint_types, lower, upper, n: int, rng, regime: str = "uniform",
+                  pairs=()) -> np.ndarray:
+    """``n`` configurations ``(n, nq)`` of one regime, from the caller's ``rng``.
+
+    ``uniform``: uniform within :func:`rotary_range`. ``special``: the same,
+    then each rotary joint set with probability 1/2 to one of ``±pi/2, ±pi``
+    that its limits allow, floating and ball joints to quarter/half-turn
+    quaternions, and in every other configuration one of ``pairs`` (``(q index
+    a, q index b, sign)`` of two parallel rotary joints, b below a) made to sum
+    to a half-turn, ``q_a + sign q_b = ±pi``. ``near_identity``: every value
+    ~1e-8.
+    """
+    if regime not in TEST_REGIMES:
+        raise ValueError(f"regime must be one of {TEST_REGIMES}, got {regime!r}")
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    starts = np.concatenate([[0], np.cumsum([q_width(t) for t in joint_types])]).astype(int)
+    kinds = {int(k): t for k, t in zip(starts[:-1], joint_types)}
+    nq = int(starts[-1])
+    Q = np.zeros((n, nq))
+    pairs = list(pairs) if regime == "special" else []
+    for row in range(n):
+        q = Q[row]
+        for k, kind in kinds.items():
+            if kind in ("floating", "ball"):
+                o = 3 if kind == "floating" else 0  # where the quaternion starts
+                if regime == "near_identity":
+                    q[k:k + o + 4] = np.concatenate([1e-8 * rng.normal(size=o),
+                                                     [0, 0, 0, 1] + 1e-8 * rng.normal(size=4)])
+                    q[k + o:k + o + 4] /= np.linalg.norm(q[k + o:k + o + 4])
+                else:
+                    quat = (_special_quaternion(rng) if (regime == "special" and rng.random() < 0.5)
+                            else _random_quaternion(rng))
+                    q[k:k + o + 4] = np.concatenate([rng.uniform(-1, 1, o), quat])
+            elif kind == "planar":
+                if regime == "near_identity":
+                    q[k:k + 3] = 1e-8 * rng.normal(size=3)
+                else:
+                    th = (rng.choice(SPECIAL_ANGLES) if (regime == "special" and rng.random() < 0.5)
+                          else rng.uniform(-np.pi, np.pi))
+                    q[k:k + 3] = rng.uniform(-1, 1), rng.uniform(-1, 1), th
+            else:
+                lo, hi = rotary_range(kind, lower[k], upper[k])
+                if regime == "near_identity":
+                    q[k] = np.clip(1e-8 * rng.normal(), lo, hi)
+                    continue
+                q[k] = rng.uniform(lo, hi)
+                if regime == "special" and kind != "prismatic" and rng.random() < 0.5:
+                    fits = [a for a in SPECIAL_ANGLES if lo <= a <= hi]
+                    if fits:
+                        q[k] = rng.choice(fits)
+        if pairs and row % 2 == 0:
+            a, b, sign = pairs[rng.integers(len(pairs))]
+            lo_a, hi_a = rotary_range(kinds[a], lower[a], upper[a])
+            lo_b, hi_b = rotary_range(kinds[b], lower[b], upper[b])
+            for target in rng.permutation([np.pi, -np.pi]):
+                # q_a + sign q_b = target with both within limits: q_a in
+                # [lo_a, hi_a] and in target - sign [lo_b, hi_b].
+                ends = sorted((target - sign * lo_b, target - sign * hi_b))
+                lo, hi = max(lo_a, ends[0]), min(hi_a, ends[1])
+                if lo <= hi:
+                    q[a] = rng.uniform(lo, hi)
+                    q[b] = sign * (target - q[a])
+                    break
+    return Q
