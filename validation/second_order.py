@@ -245,7 +245,13 @@ def run(names=None, configs: int = 1000, seed: int = 0, frames: int | None = 8, 
                     rows.append(dict(row, status="load-failure", why=f"pinocchio: {exc}"))
                     continue
                 qs = QUANTITIES if not native else QUANTITIES[:3]  # no Hessian on Pinocchio's mimic model
-                worst = compare(robot, peer, Q, V, A, chosen, qs)
+                try:
+                    worst = compare(robot, peer, Q, V, A, chosen, qs)
+                except Exception as exc:  # noqa: BLE001 - one robot's crash is a row: the sweep goes on
+                    rows.append(dict(row, status="ERROR", why=f"{type(exc).__name__}: {exc}"))
+                    if progress:
+                        progress(rows[-1])
+                    continue
                 row["errors"] = {f"{q}/{r}": w for (q, r), w in sorted(worst.items())}
                 bad = [k for k, w in row["errors"].items() if not w["error"] <= TOLERANCE]
                 row["status"] = "PASS" if not bad else "FAIL"

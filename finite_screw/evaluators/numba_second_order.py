@@ -459,7 +459,7 @@ class NumbaSecondOrderEvaluator(SecondOrderEvaluator):
 
     @staticmethod
     def _flat(x: np.ndarray) -> np.ndarray:
-        return np.ascontiguousarray(x.reshape(-1, x.shape[-1]))
+        return np.ascontiguousarray(x.reshape(math.prod(x.shape[:-1]), x.shape[-1]))  # -1 fails when nv = 0
 
     def _check_quaternions(self, plan: _Plan, Q: np.ndarray) -> None:
         for start, kind in plan.quats:
