@@ -122,9 +122,9 @@ def _bench_modules() -> tuple[dict, dict]:
         full = f"finite_screw.validation.{module}"
         try:
             found[name] = importlib.import_module(full)
-        except ModuleNotFoundError as exc:
-            if exc.name != full:  # the module is there; something it imports is not
-                broken[name] = exc
+        except ImportError as exc:  # never while building the parser: `bench` reports it
+            if not (isinstance(exc, ModuleNotFoundError) and exc.name == full):
+                broken[name] = exc  # the module is there; something it imports is not
     return found, broken
 
 
@@ -134,8 +134,16 @@ def _cmd_list(args) -> int:
     import warnings
 
     rows = []
-    for name in robots.names():
-        info = robots.info(name)
+    for name in robots.names(corpus=True):  # example-robot-data, then the corpus packages' robots
+        try:
+            info = robots.info(name)
+        except FileNotFoundError:  # a corpus package that is not installed (missing example-robot-data: the advice)
+            e = robots._entry(name)
+            if e.get("package", robots.ERD) == robots.ERD:
+                raise
+            rows.append((name, e.get("format", "urdf"), e["family"], e["kind"], e["end_effector"] or "-", "-",
+                         "(not installed)"))
+            continue
         try:
             with warnings.catch_warnings():  # how a URDF was read is not for a listing
                 warnings.simplefilter("ignore")
@@ -143,8 +151,8 @@ def _cmd_list(args) -> int:
             nq, nv = str(robot.nq), str(robot.nv)
         except Exception as exc:  # e.g. example-robot-data's empty ur3.urdf
             nq, nv = "-", f"({type(exc).__name__})"
-        rows.append((name, info.family, info.kind, info.end_effector or "-", nq, nv))
-    head = ("name", "family", "kind", "end_effector", "nq", "nv")
+        rows.append((name, info.format, info.family, info.kind, info.end_effector or "-", nq, nv))
+    head = ("name", "format", "family", "kind", "end_effector", "nq", "nv")
     width = [max(len(r[i]) for r in rows + [head]) for i in range(len(head))]
     for r in [head] + rows:
         print("  ".join(c.ljust(w) for c, w in zip(r, width)).rstrip())
