@@ -159,3 +159,43 @@ def test_mujoco_keeps_every_link_and_drake_welds_the_root():
     assert dr.plant.num_positions() == fs.nq  # no floating base added by Drake
     T = dr.fk(np.zeros((1, fs.nq)), [fs.frame_names[0]])
     assert np.allclose(T[0, 0], np.eye(4))
+
+
+AXIS_URDF = """<?xml version="1.0"?>
+<robot name="NAME">
+  <link name="base"/><link name="a"/><link name="b"/>
+  <joint name="j1" type="revolute">
+    <parent link="base"/><child link="a"/>
+    <origin xyz="0.1 0 0.2" rpy="0 0.3 0"/>
+    <limit lower="-2" upper="2" effort="1" velocity="1"/>
+  </joint>
+  <joint name="j2" type="revolute">
+    <parent link="a"/><child link="b"/>
+    <origin xyz="0 0.4 0" rpy="0.2 0 0"/>AXIS
+    <limit lower="-2" upper="2" effort="1" velocity="1"/>
+  </joint>
+</robot>
+"""
+
+
+def test_a_missing_axis_is_1_0_0_in_every_system(tmp_path):
+    path = tmp_path / "no_axis.urdf"
+    path.write_text(AXIS_URDF.replace("NAME", "no_axis").replace("AXIS", ""))
+    result = harness.run_validation([str(path)], configs=8, peers=FLOAT64)
+    assert not result.load_failures
+    assert len({(r.a, r.b) for r in result.records}) == 6
+    assert all(r.max_error < 1e-13 for r in result.records)
+
+
+def test_an_empty_axis_is_a_fault_of_pinocchio_without_a_vote(tmp_path):
+    """Pinocchio 4.1 reads <axis/> as a zero axis and returns cos(q) I as a rotation:
+    attributed to it by the rigidity check (only Drake is left beside it: finite-screw
+    and MuJoCo refuse the file, so there is no majority to vote)."""
+    path = tmp_path / "empty_axis.urdf"
+    path.write_text(AXIS_URDF.replace("NAME", "empty_axis").replace("AXIS", "<axis/>"))
+    result = harness.run_validation([str(path)], configs=8, peers=FLOAT64)
+    stages = {f.system: f.stage for f in result.load_failures}
+    assert stages == {"finite-screw": "load", "mujoco": "load", "pinocchio": "fault"}
+    (fault,) = result.faults()
+    assert "not a rigid transform" in fault.error
+    assert "faults" in result.verdicts()["pinocchio"] and not result.ok
