@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 FS     := $(VENV)/bin/finite-screw
 STAMP  := $(VENV)/.installed
 
-.PHONY: install test validate bench sweep-tests clean
+.PHONY: install test validate bench sweep-tests clean corpus
 
 install: $(STAMP)
 
@@ -26,11 +26,21 @@ test: $(STAMP)
 # in 2 worker processes) (results/agreement.*), the group
 # laws over 1e5 random screws, the float32 error of the torch backend, the
 # per-robot sweep tests, and the README summary of all of it.
-validate: $(STAMP)
+# The corpus packages ship the MJCF/URDF files of the corpus sweep; only
+# their XML is needed, so they are installed without their dependencies
+# (which is why this is a target and not a pip extra).
+CORPUS_STAMP := $(VENV)/.corpus
+corpus: $(CORPUS_STAMP)
+$(CORPUS_STAMP): $(STAMP)
+	$(PY) -m pip install -q --no-deps dm-control gymnasium-robotics gymnasium robosuite robosuite-models
+	touch $(CORPUS_STAMP)
+
+validate: $(STAMP) $(CORPUS_STAMP)
 	$(FS) validate --robots all --configs 1000 --peers pinocchio,pytorch-kinematics,mujoco,drake --jobs 2 --out results
 	$(PY) -m finite_screw.validation.core_residuals --cases 100000 --seed 0 --out results
 	$(PY) -m finite_screw.validation.float32_error --out results
 	$(PY) -m pytest -q -m sweep
+	$(PY) -m finite_screw.validation.corpus --configs 20 --out results
 	$(PY) -m finite_screw.validation.summarize
 
 bench: $(STAMP)

@@ -64,9 +64,9 @@ def test_fk_prints_the_pose(capsys):
 def test_list_shows_the_registry(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
-    assert out.splitlines()[0].split() == ["name", "family", "kind", "end_effector", "nq", "nv"]
+    assert out.splitlines()[0].split() == ["name", "format", "family", "kind", "end_effector", "nq", "nv"]
     panda = next(line.split() for line in out.splitlines() if line.startswith("panda "))
-    assert panda[3] == "panda_hand" and panda[4] == "8"  # the finger mimic followed
+    assert panda[1] == "urdf" and panda[4] == "panda_hand" and panda[5] == "8"  # the finger mimic followed
 
 
 def test_bench_delegates_to_validation_bench(monkeypatch):

@@ -6,6 +6,7 @@ import importlib.metadata
 import site
 import sys
 import types
+import warnings
 from pathlib import Path
 
 import pytest
@@ -13,7 +14,7 @@ import pytest
 import finite_screw
 
 from finite_screw import robots
-from finite_screw.errors import NotFoundError, RobotNotFoundError, URDFError
+from finite_screw.errors import InvalidInputError, NotFoundError, RobotNotFoundError, URDFError
 from finite_screw.io.urdf import parse_urdf
 
 
@@ -63,6 +64,54 @@ def test_unknown_robot():
 
 def test_check_registry_is_clean():
     assert robots.check_registry() == []
+
+
+# --------------------------------------------------------------------------
+# The corpus packages' robots (MJCF and URDF; present when make corpus ran)
+# --------------------------------------------------------------------------
+
+
+def _installed(package: str) -> bool:
+    try:
+        robots.corpus_package_dir(package)
+    except FileNotFoundError:
+        return False
+    return True
+
+
+CORPUS = [n for n in robots.names(corpus=True) if n not in robots.names()]
+
+
+def test_corpus_names_and_formats():
+    assert CORPUS and CORPUS == sorted(CORPUS)
+    prefixes = {"dm_control": "dmc_", "gymnasium": "gym_", "gymnasium_robotics": "gymr_", "robosuite": "rs_",
+                "robosuite_models": "rsm_"}
+    for name in CORPUS:
+        e = robots._entry(name)
+        assert name.startswith(prefixes[e["package"]]) and e["format"] in robots.FORMATS, name
+    assert robots._entry("dmc_cheetah")["format"] == "mjcf" and robots._entry("rs_urdf_panda_arm")["format"] == "urdf"
+    # names() keeps its meaning: the example-robot-data URDFs
+    assert not set(CORPUS) & set(robots.names())
+
+
+@pytest.mark.parametrize("name", CORPUS)
+def test_corpus_robot_loads_with_its_reader(name):
+    e = robots._entry(name)
+    if not _installed(e["package"]):
+        with pytest.raises(finite_screw.RobotDataNotFoundError, match=r"pip install --no-deps"):
+            robots.model_path(name)
+        return
+    info = robots.info(name)
+    assert info.format == e["format"] and info.path.is_file() and info.package == e["package"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        robot = robots.load(name)
+    assert robot.nq >= 1
+    if info.end_effector is not None:
+        assert info.end_effector in robot.frame_names
+    if info.format != "urdf":
+        with pytest.raises(InvalidInputError, match="use robots.model_path"):
+            robots.urdf_path(name)
 
 
 # --------------------------------------------------------------------------

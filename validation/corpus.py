@@ -211,17 +211,24 @@ def compare_ours(mjm: MujocoModel, robot, tree, qposes, *, jacobians: bool = Tru
     frames = [names[i] for i in rows]
     worst_pose, worst_jac, worst_frame = 0.0, 0.0, None
     q = np.array([mjm.to_ours(robot, qp) for qp in qposes])
-    T_ours = robot.forward_kinematics(q, frames, backend="numpy")
-    for c, qp in enumerate(qposes):
-        T_mj, J_mj = mjm.evaluate(qp)
-        err = np.abs(T_ours[c] - T_mj[rows]).max(axis=(1, 2))
+    # The numpy (reference) evaluator's functions, the chain computed once per batch.
+    from finite_screw.evaluators.numpy import chain, express, joint_screws, poses
+
+    model = robot.model
+    nodes = model.frame_nodes(frames)
+    h = chain(model, q)  # (C, N, 8)
+    T_ours = poses(model, q, nodes, h)  # (C, F, 4, 4)
+    mj = [mjm.evaluate(qp) for qp in qposes]
+    for c in range(len(qposes)):
+        err = np.abs(T_ours[c] - mj[c][0][rows]).max(axis=(1, 2))
         if err.size and err.max() > worst_pose:
             worst_pose, worst_frame = float(err.max()), frames[int(err.argmax())]
-        if jacobians and mjm.m.nv:
-            perm, C = mjm.dof_map(robot, qp)
-            for k, (i, f) in enumerate(zip(rows, frames)):
-                J = robot.jacobian(q[c], f, "local_world_aligned", backend="numpy")
-                e = float(np.abs(J - J_mj[i][:, perm] @ C).max())
+    if jacobians and mjm.m.nv:
+        maps = [mjm.dof_map(robot, qp) for qp in qposes]
+        for k, (i, f, node) in enumerate(zip(rows, frames, nodes)):
+            J = express(joint_screws(model, q, h, upto=node), T_ours[:, k], "local_world_aligned")
+            for c, (perm, C) in enumerate(maps):
+                e = float(np.abs(J[c] - mj[c][1][i][:, perm] @ C).max())
                 if e > worst_jac:
                     worst_jac = e
                     if e > JAC_TOL and worst_pose <= POSE_TOL:
