@@ -107,6 +107,12 @@ def test_faults_are_recorded_against_the_system_and_the_run_goes_on(cls, stage, 
         assert not result.ok and "faults" in result.verdicts()[label]
 
 
+def test_an_unknown_tolerance_class_is_a_load_failure():
+    result = harness.run_validation([PLANAR_2R], configs=3, peers=("pinocchio", f"{TP}:BadClass"))
+    (f,) = [f for f in result.load_failures if f.system == "bad-class"]
+    assert "float16" in f.error and "float64" in f.error and result.pair("finite-screw", "pinocchio")
+
+
 def test_unsupported_format_is_a_skip_with_its_reason():
     result = harness.run_validation([PLANAR_2R], configs=3, peers=(f"{TP}:Unsupported2R",))
     (skip,) = [s for s in result.skipped if s.system == "picky"]

@@ -85,3 +85,8 @@ class Segfaults(FiniteScrewAdapter):
 class Unsupported2R(FiniteScrewAdapter):
     name = "picky"
     formats = ("sdf",)
+
+
+class BadClass(FiniteScrewAdapter):
+    name = "bad-class"
+    tolerance_class = "float16"

@@ -456,6 +456,11 @@ def _load(task, mode, out):
                 skipped.append(Skip(task.robot, label, mode, f"reads {', '.join(cls.formats)}, "
                                     f"not {fmt}"))
                 continue
+            klass = getattr(cls, "tolerance_class", "float64")
+            if klass not in compare.TOLERANCE_CLASSES:
+                failures.append(Failure(task.robot, label, f"unknown tolerance_class {klass!r} "
+                                        f"(one of {', '.join(compare.TOLERANCE_CLASSES)})", mode))
+                continue
             if mimic and followers and not getattr(cls, "follows_mimic", True):
                 skipped.append(Skip(task.robot, label, mode, f"cannot follow mimic joints "
                                     f"({len(followers)} in this URDF)"))

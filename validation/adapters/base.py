@@ -45,7 +45,8 @@ ball                     ``qx qy qz qw``            3: angular, child frame
 
 After loading, the instance has ``joint_names`` and ``joint_types`` (the
 canonical kinds above, parallel lists), ``frame_names`` (the link/body frames
-it can report, named as in the file), ``references`` (the Jacobian
+it can report, named as in the file: report every link, since only the frames
+every system reports are compared, and the others are listed in the notes), ``references`` (the Jacobian
 references it supports, a subset of ``("world", "local",
 "local_world_aligned")``), and optionally ``lower``/``upper`` ``(nq,)``.
 
