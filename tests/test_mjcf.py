@@ -404,3 +404,29 @@ def test_bad_file_is_named(tmp_path):
         Robot.from_file(path)
     with pytest.raises(MJCFError, match="no such file"):
         parse_mjcf(tmp_path / "absent.xml")
+
+
+# ---------------------------------------------------------------------- the corpus sweep's peer attribution
+
+
+@needs_mujoco
+def test_pinocchio_root_placement_defect_is_attributed(tmp_path):
+    """A top-level body without a joint, posed: Pinocchio 4.1 drops its placement;
+    the sweep must say so rather than report a bare numeric error."""
+    pytest.importorskip("pinocchio")
+    from finite_screw.validation.corpus import attribute, categories, pinocchio_mjcf
+
+    path = tmp_path / "posed.xml"
+    path.write_text(with_mass('<mujoco><worldbody><body name="base" pos="0.5 0 1" euler="0 0 40">'
+                              '<body name="link" pos="0 0 .3"><joint name="j" axis="0 1 0"/></body></body>'
+                              '</worldbody></mujoco>'))
+    mjm = MujocoModel(path)
+    rng = np.random.default_rng(0)
+    result = pinocchio_mjcf(path, mjm, [mjm.m.qpos0.copy()] + [mjm.random_qpos(rng) for _ in range(3)])
+    assert result["status"] == "ok"
+    if "root placement lost" not in result["convention"]:
+        assert result["pose"] <= POSE_TOL  # a Pinocchio that keeps the placement agrees outright
+        assert attribute(result, []) is None
+    else:
+        assert categories(result) == ["root placement lost"]
+        assert "root placement lost" in attribute(result, [])

@@ -28,6 +28,7 @@ Tolerances (the issue's): poses within 1e-10, Jacobians within 1e-9.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import json
 import math
@@ -269,9 +270,13 @@ def pinocchio_mjcf(path: Path, mjm: MujocoModel, qposes) -> dict:
         by_body.setdefault(int(m.jnt_bodyid[j]), []).append(j)
     blocks = []  # (Pinocchio idx_q, MuJoCo joints in order)
     found = set()
+    # Pinocchio names an unnamed free joint "<body>_free".
+    pin_name = {f"{mjm.body_names[m.jnt_bodyid[j]]}_free": mjm.joint_names[j] for j in range(m.njnt)
+                if m.jnt_type[j] == MujocoModel.FREE and not m.joint(j).name}
     for name in model.names[1:]:
         jm = model.joints[model.getJointId(name)]
         first = name[len("Composite_"):] if name.startswith("Composite_") else name
+        first = pin_name.get(first, first)
         if first not in mjm.joint_names:
             continue
         j0 = mjm.joint_names.index(first)
@@ -297,7 +302,15 @@ def pinocchio_mjcf(path: Path, mjm: MujocoModel, qposes) -> dict:
                     k += 1
         return q
 
-    def worst_for(minus_ref: bool):
+    # The top-level body above each body, for the "root placement lost" test.
+    top = [0] * m.nbody
+    for i in range(1, m.nbody):
+        top[i] = i if m.body_parentid[i] == 0 else top[m.body_parentid[i]]
+    jointless = {i for i in range(1, m.nbody) if m.body_parentid[i] == 0 and m.body_jntnum[i] == 0}
+
+    def worst_for(minus_ref: bool, unplaced: bool = False):
+        """Worst body error; ``unplaced``: as if every jointless top-level body
+        were at the world origin (the placement Pinocchio drops)."""
         worst, worst_at, worst_body = 0.0, None, None
         for c, qp in enumerate(qposes):
             pin.framesForwardKinematics(model, data, to_pinocchio(qp, minus_ref))
@@ -305,7 +318,8 @@ def pinocchio_mjcf(path: Path, mjm: MujocoModel, qposes) -> dict:
             for i, n in enumerate(mjm.body_names):
                 if i == 0 or n not in frame_of:
                     continue
-                e = float(np.abs(data.oMf[frame_of[n]].homogeneous - T_mj[i]).max())
+                ref = np.linalg.inv(T_mj[top[i]]) @ T_mj[i] if unplaced and top[i] in jointless else T_mj[i]
+                e = float(np.abs(data.oMf[frame_of[n]].homogeneous - ref).max())
                 if e > worst:
                     worst, worst_at, worst_body = e, "qpos0" if c == 0 else "random q", n
         return worst, worst_at, worst_body
@@ -318,6 +332,11 @@ def pinocchio_mjcf(path: Path, mjm: MujocoModel, qposes) -> dict:
         if alt[0] < worst:
             worst, worst_at, worst_body = alt
             convention = "q = qpos - ref (MuJoCo's ref is not honoured: its q = 0 is the written pose)"
+    if worst > POSE_TOL and jointless:
+        alt = worst_for(convention != "q = qpos", unplaced=True)
+        if alt[0] <= POSE_TOL:
+            worst, worst_at, worst_body = alt
+            convention += "; root placement lost (a top-level body without a joint loses its pos/quat)"
     return {"status": "ok", "pose": worst, "worst_body": worst_body, "worst_at": worst_at,
             "missing_bodies": missing, "missing_joints": joints_missing, "convention": convention}
 
@@ -332,7 +351,9 @@ def pytorch_kinematics_mjcf(path: Path, mjm: MujocoModel, qposes) -> dict:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            chain = pk.build_chain_from_mjcf(path.read_text())
+            # It takes the text: includes resolve from the current folder, so be in the model's.
+            with contextlib.chdir(path.parent):
+                chain = pk.build_chain_from_mjcf(path.read_text())
             chain = chain.to(dtype=torch.float64)
             names = chain.get_joint_parameter_names()
     except Exception as e:
@@ -361,15 +382,54 @@ def pytorch_kinematics_mjcf(path: Path, mjm: MujocoModel, qposes) -> dict:
             "missing_bodies": missing}
 
 
+def _texts(path: Path, seen=None) -> list[str]:
+    """The text of a model file and of the files it includes."""
+    import re
+
+    seen = set() if seen is None else seen
+    if path in seen or not path.is_file():
+        return []
+    seen.add(path)
+    text = path.read_text(errors="replace")
+    out = [text]
+    for name in re.findall(r"<include\s+file=[\"']([^\"']+)", text):
+        for base in (seen_root(seen), path.parent):
+            if (base / name).is_file():
+                out += _texts(base / name, seen)
+                break
+    return out
+
+
+def seen_root(seen) -> Path:
+    return next(iter(seen)).parent
+
+
 def _features(path: Path, tree) -> list[str]:
     """MJCF features a model uses, for attributing a peer's disagreement."""
-    text = path.read_text(errors="replace")
+    import re
+
+    text = "\n".join(_texts(path))
     found = []
     for key, label in (("<include", "include"), ("<frame", "frame"), ("<replicate", "replicate"),
-                       ("eulerseq", "eulerseq"), ("axisangle", "axisangle"), ("childclass", "childclass"),
-                       ("type=\"ball\"", "ball joint"), ("ref=", "joint ref")):
+                       ("childclass", "childclass"), ("type=\"ball\"", "ball joint"), (" ref=", "joint ref")):
         if key in text:
             found.append(label)
+    if re.search(r"eulerseq=[\"'][^\"']*[XYZ]", text):
+        found.append("uppercase (extrinsic) eulerseq")
+    elif "eulerseq" in text:
+        found.append("eulerseq")
+    for v in re.findall(r"axisangle=[\"']([^\"']+)", text):
+        try:
+            x = [float(t) for t in v.split()]
+        except ValueError:
+            continue
+        if len(x) == 4 and abs(math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2) - 1) > 1e-9:
+            found.append("axisangle with a non-unit axis")
+            break
+    for block in re.findall(r"<default\b.*?</default>", text, re.S):
+        if re.search(r"<joint\b[^>]*\spos=", block):
+            found.append("joint pos from <default>")
+            break
     if tree is not None:
         top = [j for j in tree.joints if j.parent == "world" and tree.roles.get(j.child) != "site"]
         if len(top) > 1:
@@ -379,6 +439,25 @@ def _features(path: Path, tree) -> list[str]:
         if any(tree.roles.get(j.child) == "hidden" for j in tree.joints):
             found.append("several joints in one body")
     return found
+
+
+def categories(peer: dict) -> list[str]:
+    """The kinds of defect a peer's result shows (the headings of the report)."""
+    if peer["status"] != "ok":
+        return [f"{peer['status']}: {peer.get('reason', '')[:80]}"]
+    out = []
+    if peer.get("missing_bodies"):
+        out.append("bodies missing")
+    if peer.get("missing_joints"):
+        out.append("joints missing")
+    conv = peer.get("convention", "q = qpos")
+    if "ref" in conv:
+        out.append("ref not honoured")
+    if "root placement lost" in conv:
+        out.append("root placement lost")
+    if peer["pose"] > POSE_TOL:
+        out.append(f"wrong pose at {peer['worst_at']}")
+    return out
 
 
 def attribute(peer: dict, features: list[str]) -> str | None:
@@ -394,7 +473,7 @@ def attribute(peer: dict, features: list[str]) -> str | None:
     if peer.get("missing_joints"):
         parts.append(f"{len(peer['missing_joints'])} joints missing")
     if peer.get("convention", "q = qpos") != "q = qpos":
-        parts.append(peer["convention"])
+        parts.append(peer["convention"].replace("q = qpos; ", ""))
     if peer["pose"] > POSE_TOL:
         parts.append(f"pose off by {peer['pose']:.3g} at {peer['worst_at']} (body {peer['worst_body']!r})")
     if not parts:
@@ -585,19 +664,23 @@ def markdown(result: dict) -> str:
         reason = r.get("reason") or (f"pose {r.get('pose', 0):.3g}, Jacobian {r.get('jacobian', 0):.3g}, "
                                      f"worst frame {r.get('worst_frame')!r}, missing {r.get('missing')}")
         out.append(f"- `{r['file']}`: {r['status']}: {reason}")
+    notes = {
+        "pinocchio": "Pinocchio's q is mapped from MuJoCo's qpos by joint name (a body's several joints are its "
+                     "composite joint `Composite_<first>`, an unnamed free joint is `<body>_free`); where q = qpos "
+                     "disagrees, q = qpos - ref and a dropped root placement are tried, and a model that then "
+                     "agrees is listed under that cause. Unnamed bodies are not compared.",
+        "pytorch_kinematics": "`KeyError: np.int32(k)`: its joint-type table is keyed by an enum that the "
+                              "installed mujoco's `jnt_type` values no longer match, so every model with a "
+                              "joint fails; composite joints (several joints in one body) are refused.",
+    }
     for peer, title in (("pinocchio", "Pinocchio `buildModelFromMJCF`"),
                         ("pytorch_kinematics", "pytorch-kinematics `build_chain_from_mjcf`")):
-        out += ["", f"## Peer-reader defects: {title}", ""]
+        out += ["", f"## Peer-reader defects: {title}", "", notes[peer], ""]
         groups: dict[str, list[str]] = {}
         for r in art:
             a = r.get(peer, {}).get("attribution")
             if a:
-                key = a.split("; model uses")[0]
-                if r[peer]["status"] == "ok":
-                    key = ("bodies missing" if r[peer].get("missing_bodies") else "") + \
-                          (" + " if r[peer].get("missing_bodies") and r[peer]["pose"] > POSE_TOL else "") + \
-                          (f"wrong pose at {r[peer]['worst_at']}" if r[peer]["pose"] > POSE_TOL else "")
-                    key = key or "joints missing"
+                key = " + ".join(categories(r[peer]))
                 groups.setdefault(key, []).append(f"`{r['file']}`: {a}")
         if not groups:
             out.append("None found.")
