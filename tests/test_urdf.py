@@ -330,7 +330,6 @@ BAD = {
     "malformed xml": ('<robot name="t"><link name="a"></robot>', ["line 1, column"]),
     "root not robot": ('<model name="t"><link name="a"/></model>', ["<model>", "<robot>"]),
     "no links": ('<robot name="t"/>', ["<robot>", "no <link>"]),
-    "robot without name": ("<robot>" + L2 + "</robot>", ["<robot>", "no name"]),
     "link without name": (urdf('<link name="a"/><link/>'), ["<link> #2", "no name"]),
     "joint without name": (urdf(L2 + '<joint type="fixed"><parent link="a"/><child link="b"/></joint>'), ["<joint> #1", "no name"]),
     "duplicate link": (urdf(links("a", "b", "a")), ["link 'a'", "twice"]),
@@ -399,6 +398,15 @@ def test_xml_declaration_after_blank_line_or_comment(lead, encoding):
     model = parse_urdf(text)
     assert model.name == "r\u00e9"
     np.testing.assert_array_equal(model.joint("j").origin[:3, 3], [1, 2, 3])
+
+
+def test_robot_without_name_loads_with_a_warning(tmp_path):
+    with pytest.warns(UserWarning, match=r"<string>: <robot> has no name; named 'robot'"):
+        assert parse_urdf("<robot>" + L2 + joint("j", "a", "b") + "</robot>").name == "robot"
+    path = tmp_path / "arm7.urdf"
+    path.write_text("<robot>" + L2 + joint("j", "a", "b") + "</robot>")
+    with pytest.warns(UserWarning, match=r"arm7.urdf: <robot> has no name; named 'arm7'"):
+        assert parse_urdf(path).name == "arm7"
 
 
 def test_axis_without_xyz_on_fixed_joint_is_ignored():

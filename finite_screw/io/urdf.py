@@ -26,6 +26,8 @@ A few choices where URDF is silent or real files are sloppy:
 - A ``<limit>`` whose ``lower`` is above ``upper`` (some simulators' files
   mean "no limit") loads as unlimited, with a warning naming the joint, as
   MuJoCo does.
+- A ``<robot>`` without a name (the spec requires one; it carries no
+  kinematics) is named after the file (``"robot"`` for text), with a warning.
 - Numbers above 1e150 in magnitude (``_xml.MAX_ABS``) are refused: the
   screw products would overflow.
 - Axes are normalised; a zero axis is an error on a joint that moves along
@@ -406,7 +408,9 @@ def parse_urdf(source: str | bytes | os.PathLike) -> KinematicTree:
         raise ctx.error("<robot>", "has no <link> elements: an empty URDF (or a xacro file that was not expanded)")
     name = root.get("name")
     if not name:
-        raise ctx.error("<robot>", "has no name")
+        # The name carries no kinematics; the spec requires it, real exports forget it.
+        name = os.path.splitext(os.path.basename(label))[0] if label != "<string>" else "robot"
+        warnings.warn(f"{label}: <robot> has no name; named {name!r}", stacklevel=2)
 
     links: list[str] = []
     for i, element in enumerate(link_elements):
