@@ -45,9 +45,11 @@ Records, attribution, reports and sweeps pick the new rows up unchanged.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
 import sys
+import tempfile
 import time
 import warnings
 import zlib
@@ -448,7 +450,7 @@ def _load(task, mode, out):
     adapters, joint_names = {}, None
     for spec in task.systems:
         label = spec
-        caught = []
+        caught, printed = [], []
         try:
             cls = adapter_class(spec)
             label = str(getattr(cls, "name", spec))
@@ -465,9 +467,10 @@ def _load(task, mode, out):
                 skipped.append(Skip(task.robot, label, mode, f"cannot follow mimic joints "
                                     f"({len(followers)} in this URDF)"))
                 continue
-            # A parser's warnings (how it read an odd file) go into the report's
-            # notes instead of scrolling past on stderr.
-            with warnings.catch_warnings(record=True) as caught:
+            # A parser's warnings (how it read an odd file), Python's or printed by
+            # C/C++ code (MuJoCo, urdfdom), go into the report's notes instead of
+            # scrolling past on the terminal.
+            with warnings.catch_warnings(record=True) as caught, _native_output(printed):
                 warnings.simplefilter("always")
                 adapter = cls(task.path, mimic=mimic, joint_names=joint_names)
         except Unsupported as exc:
@@ -477,8 +480,12 @@ def _load(task, mode, out):
             failures.append(Failure(task.robot, label, f"{type(exc).__name__}: {exc}", mode))
             continue
         finally:
-            for w in dict.fromkeys(str(w.message) for w in caught):
+            said = list(dict.fromkeys([str(w.message) for w in caught] + printed))
+            for w in said[:_NOTES_PER_LOAD]:
                 notes.append(f"{task.robot} ({mode}): {label} warned: {w}")
+            if len(said) > _NOTES_PER_LOAD:
+                notes.append(f"{task.robot} ({mode}): {label} warned {len(said) - _NOTES_PER_LOAD} "
+                             "more time(s)")
         if joint_names is not None and list(adapter.joint_names) != list(joint_names):
             failures.append(Failure(task.robot, label, "its joint_names are not the canonical "
                                     "order it was given", mode))
@@ -486,6 +493,36 @@ def _load(task, mode, out):
         adapters[label] = adapter
         joint_names = joint_names or list(adapter.joint_names)  # the first one wins
     return adapters
+
+
+_NOTES_PER_LOAD = 6  # warnings kept per robot x system x mode; the rest are counted
+
+
+@contextlib.contextmanager
+def _native_output(sink: list):
+    """Collect the lines C/C++ code writes to file descriptors 1 and 2 meanwhile."""
+    try:
+        fds = (sys.stdout.fileno(), sys.stderr.fileno())
+    except (AttributeError, OSError, ValueError):  # no real descriptors (some embedders)
+        yield
+        return
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    saved = [os.dup(fd) for fd in fds]
+    with tempfile.TemporaryFile() as tmp:
+        for fd in fds:
+            os.dup2(tmp.fileno(), fd)
+        try:
+            yield
+        finally:
+            for stream in (sys.stdout, sys.stderr):
+                stream.flush()
+            for fd, keep in zip(fds, saved):
+                os.dup2(keep, fd)
+                os.close(keep)
+            tmp.seek(0)
+            text = tmp.read().decode("utf-8", errors="replace")
+            sink.extend(" ".join(line.split()) for line in text.splitlines() if line.strip())
 
 
 def _nv(adapter) -> int:
