@@ -25,6 +25,18 @@ except ImportError:  # pragma: no cover
 
 needs_drake = pytest.mark.skipif(Parser is None, reason="drake is not installed")
 
+
+@needs_drake
+def test_drake_wheel_sdf_models_agree():
+    """Every SDF model the drake wheel ships (the SDF corpus), link poses at random q."""
+    from finite_screw.validation.corpus import POSE_TOL, sdf_files, sdf_rows
+
+    rng = np.random.default_rng(0)
+    rows = [r for path in sdf_files() for r in sdf_rows(path, 3, rng)]
+    assert rows
+    for r in rows:
+        assert r["status"] == "agrees" and r["pose"] <= POSE_TOL, r
+
 INERTIAL = "<inertial><mass>1</mass></inertial>"
 
 MODEL = f"""<?xml version="1.0"?><sdf version="1.9"><model name="m"><pose>0.1 0.2 0.3 0 0 0.5</pose>
@@ -47,30 +59,9 @@ MODEL = f"""<?xml version="1.0"?><sdf version="1.9"><model name="m"><pose>0.1 0.
 
 
 def drake_poses(sdf: str, robot: Robot, q: np.ndarray) -> dict[str, np.ndarray]:
-    from pydrake.common.eigen_geometry import Quaternion
-    from pydrake.math import RollPitchYaw, RotationMatrix
+    from finite_screw.validation.corpus import drake_link_poses  # the sweep's Drake glue
 
-    plant = MultibodyPlant(0.0)
-    Parser(plant).AddModelsFromString(sdf, "sdf")
-    plant.Finalize()
-    ctx = plant.CreateDefaultContext()
-    universal = {}
-    for j in robot.joints:
-        base = j.name.split("::")[0]
-        J = plant.GetJointByName(base)
-        if j.type == "ball":
-            x, y, z, w = q[j.q_slice] / np.linalg.norm(q[j.q_slice])
-            J.set_angles(ctx, RollPitchYaw(RotationMatrix(Quaternion(w, x, y, z))).vector())
-        elif J.num_positions() == 2:
-            universal.setdefault(base, [0.0, 0.0])[1 if j.name.endswith("::axis2") else 0] = q[j.q_index]
-        elif j.type == "prismatic":
-            J.set_translation(ctx, q[j.q_index])
-        else:
-            J.set_angle(ctx, q[j.q_index])
-    for name, angles in universal.items():
-        plant.GetJointByName(name).set_angles(ctx, angles)
-    return {n: plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName(n.split("::")[-1])).GetAsMatrix4()
-            for n in robot.frame_names if n != "world"}
+    return drake_link_poses(sdf, robot, q)
 
 
 @needs_drake

@@ -534,6 +534,127 @@ def urdf_row(path: Path, configs: int, rng) -> dict:
     return row
 
 
+# ---------------------------------------------------------------------- SDF files, against Drake
+
+
+def drake_link_poses(source: str | Path, robot, q: np.ndarray, model: str | None = None) -> dict[str, np.ndarray]:
+    """Drake's world pose of every link of ``robot`` (our SDF reading) at our ``q``.
+
+    Joints by name: a ball joint is Drake's BallRpyJoint (our quaternion as
+    roll-pitch-yaw), a universal joint ``j`` with our ``j`` and ``j::axis2``
+    is Drake's two angles. Links no joint moves are Drake's free bodies at
+    their default (file) pose. Nested-model links ``inner::a`` are Drake's
+    body ``a`` of model instance ``<model>::inner``.
+    """
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RollPitchYaw, RotationMatrix
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    parser = Parser(plant)
+    if isinstance(source, Path):
+        instances = parser.AddModels(str(source))
+    else:
+        instances = parser.AddModelsFromString(source, "sdf")
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    by_name = {plant.GetModelInstanceName(i): i for i in instances}
+    top = model if model is not None else robot.name
+    universal: dict[str, list] = {}
+
+    def instance_of(scoped: str):
+        parts = scoped.split("::")
+        return by_name.get("::".join([top] + parts[:-1]), instances[0]), parts[-1]
+
+    for j in robot.joints:
+        base = j.name.split("::axis2")[0]
+        inst, short = instance_of(base)
+        try:
+            J = plant.GetJointByName(short, inst)
+        except RuntimeError:  # Drake files a joint under its child's model instance
+            J = plant.GetJointByName(short)
+        if j.type == "ball":
+            x, y, z, w = q[j.q_slice] / np.linalg.norm(q[j.q_slice])
+            J.set_angles(ctx, RollPitchYaw(RotationMatrix(Quaternion(w, x, y, z))).vector())
+        elif J.num_positions() == 2:
+            universal.setdefault(base, [J, [0.0, 0.0]])[1][1 if j.name.endswith("::axis2") else 0] = q[j.q_index]
+        elif j.type == "prismatic":
+            J.set_translation(ctx, q[j.q_index])
+        else:
+            J.set_angle(ctx, q[j.q_index])
+    for J, angles in universal.values():
+        J.set_angles(ctx, angles)
+    out = {}
+    for n in robot.frame_names:
+        if n == "world":
+            continue
+        inst, short = instance_of(n)
+        out[n] = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName(short, inst)).GetAsMatrix4()
+    return out
+
+
+def sdf_files() -> list[Path]:
+    """SDF files of the corpus packages and of the drake wheel."""
+    files = [p for package in PACKAGES for p in find_files(package)["sdf"]]
+    spec = importlib.util.find_spec("pydrake")
+    if spec is not None and spec.submodule_search_locations:
+        share = Path(list(spec.submodule_search_locations)[0]) / "share"
+        files += sorted(share.rglob("*.sdf"))
+    return files
+
+
+def sdf_rows(path: Path, configs: int, rng) -> list[dict]:
+    """Our SDF reader against Drake, every model of the file, link poses."""
+    from finite_screw import Robot
+    from finite_screw.io.sdf import parse_sdf
+
+    label = str(path).split("site-packages/")[-1]
+    try:
+        import pydrake  # noqa: F401
+    except ImportError:
+        return [{"file": label, "status": "drake not installed"}]
+    try:
+        root = ET.parse(path).getroot()
+        names = [m.get("name") for m in root.iter("model")
+                 if m in list(root) or any(m in list(w) for w in root.iter("world"))]
+    except ET.ParseError as e:
+        return [{"file": label, "status": "malformed", "reason": _short(e)}]
+    rows = []
+    for name in names:
+        row = {"file": label, "model": name}
+        try:
+            robot = Robot.from_sdf(path, model=name)
+        except Exception as e:
+            row.update(status="not loaded by us", reason=_short(e))
+            rows.append(row)
+            continue
+        row.update(nq=robot.nq, links=len(robot.frame_names) - 1)
+        worst = 0.0
+        try:
+            for c in range(configs + 1):
+                q = robot.neutral.copy()
+                if c:
+                    for j in robot.joints:
+                        if j.type == "ball":
+                            u = rng.normal(size=4)
+                            q[j.q_slice] = u / np.linalg.norm(u)
+                        else:
+                            lo = j_lo if math.isfinite(j_lo := robot.lower[j.q_index]) else -math.pi
+                            hi = j_hi if math.isfinite(j_hi := robot.upper[j.q_index]) else math.pi
+                            q[j.q_index] = rng.uniform(lo, hi)
+                T = robot.forward_kinematics(q, backend="numpy")
+                for n, X in drake_link_poses(path, robot, q, model=name).items():
+                    worst = max(worst, float(np.abs(T[robot.frame_index(n)] - X).max()))
+        except Exception as e:
+            row.update(status="not parsed by Drake", reason=_short(e))
+            rows.append(row)
+            continue
+        row.update(status="agrees" if worst <= POSE_TOL else "disagrees", pose=worst)
+        rows.append(row)
+    return rows
+
+
 # ---------------------------------------------------------------------- the sweep
 
 
@@ -583,7 +704,7 @@ def run(configs: int, seed: int, peers: bool, packages=PACKAGES, limit: int | No
     import mujoco
 
     rng = np.random.default_rng(seed)
-    rows, urdf_rows, sdf_files = [], [], []
+    rows, urdf_rows = [], []
     for package in packages:
         files = find_files(package)
         for path in files["mjcf"][:limit]:
@@ -596,10 +717,10 @@ def run(configs: int, seed: int, peers: bool, packages=PACKAGES, limit: int | No
             r = urdf_row(path, configs, rng)
             r["package"] = package
             urdf_rows.append(r)
-        sdf_files += [str(p) for p in files["sdf"]]
+    sdf = [r for path in sdf_files() for r in sdf_rows(path, configs, rng)]
     installed = {p: package_dir(p) is not None for p in packages}
     return {"mujoco": mujoco.__version__, "configs": configs, "seed": seed, "pose_tol": POSE_TOL,
-            "jacobian_tol": JAC_TOL, "installed": installed, "mjcf": rows, "urdf": urdf_rows, "sdf": sdf_files}
+            "jacobian_tol": JAC_TOL, "installed": installed, "mjcf": rows, "urdf": urdf_rows, "sdf": sdf}
 
 
 def summary(result: dict) -> dict:
@@ -696,8 +817,13 @@ def markdown(result: dict) -> str:
         extra += f", Pinocchio: {r['pinocchio']}" if "pinocchio" in r else ""
         warn = f" (our warnings: {'; '.join(r['warnings'])})" if r.get("warnings") else ""
         out.append(f"- `{r['file'].split('site-packages/')[-1]}`: {r['status']}{extra}{warn}")
-    out += ["", "## SDF files shipped by these packages", ""]
-    out.append("None." if not result["sdf"] else "\n".join(f"- `{s}`" for s in result["sdf"]))
+    out += ["", "## SDF files (the corpus packages' and the drake wheel's), ours vs Drake, link poses", ""]
+    if not result["sdf"]:
+        out.append("None found.")
+    for r in result["sdf"]:
+        extra = f", worst {r['pose']:.1e}" if "pose" in r else ""
+        extra += f": {r['reason']}" if "reason" in r else ""
+        out.append(f"- `{r['file']}` model `{r.get('model')}`: {r['status']}{extra}")
     return "\n".join(out) + "\n"
 
 
