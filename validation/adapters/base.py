@@ -287,6 +287,40 @@ def from_local_world_aligned(J_lwa: np.ndarray, T: np.ndarray, reference: str) -
     raise ValueError(f"unknown reference {reference!r}; expected one of {REFERENCES}")
 
 
+def from_local_world_aligned_batch(J_lwa: np.ndarray, T: np.ndarray, reference: str) -> np.ndarray:
+    """:func:`from_local_world_aligned` for ``(N, 6, nv)`` and ``(N, 4, 4)``."""
+    if reference == "local_world_aligned":
+        return J_lwa.copy()
+    R, p = T[:, :3, :3], T[:, :3, 3]
+    v, w = J_lwa[:, :3], J_lwa[:, 3:]
+    Rt = np.swapaxes(R, -1, -2)
+    if reference == "local":
+        return np.concatenate([Rt @ v, Rt @ w], axis=1)
+    if reference == "world":
+        return np.concatenate([v + skew(p) @ w, w], axis=1)
+    raise ValueError(f"unknown reference {reference!r}; expected one of {REFERENCES}")
+
+
+class LwaCache:
+    """The last configurations' ``local_world_aligned`` Jacobians and poses, per frame.
+
+    The harness asks for the three references of a frame one after the other on
+    the same ``Q``; a peer that computes one (MuJoCo, Drake) derives the other
+    two from it instead of recomputing.
+    """
+
+    def __init__(self):
+        self._key, self._frames = None, {}
+
+    def get(self, Q: np.ndarray, frame: str, compute):
+        key = (Q.shape, Q.tobytes())
+        if key != self._key:
+            self._key, self._frames = key, {}
+        if frame not in self._frames:
+            self._frames[frame] = compute()
+        return self._frames[frame]
+
+
 def quat_xyzw_to_matrix(q: np.ndarray) -> np.ndarray:
     """Unit quaternion ``[qx qy qz qw]`` (normalised here) -> 3x3."""
     x, y, z, w = np.asarray(q, float) / np.linalg.norm(q)

@@ -27,8 +27,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from .base import (REFERENCES, Adapter, Unsupported, file_format, from_local_world_aligned,
-                   import_peer, matrix_to_quat_wxyz, quat_xyzw_to_matrix, urdf_joint_origins,
+from .base import (REFERENCES, Adapter, LwaCache, Unsupported, file_format,
+                   from_local_world_aligned_batch, import_peer, matrix_to_quat_wxyz, quat_xyzw_to_matrix, urdf_joint_origins,
                    urdf_kinematics_xml, urdf_mimic_joints)
 
 __all__ = ["DrakeAdapter"]
@@ -144,9 +144,16 @@ class DrakeAdapter(Adapter):
         Q = self._check_Q(Q)
         self._check_reference(reference)
         self._check_frames([frame])
+        if not hasattr(self, "_lwa"):
+            self._lwa = LwaCache()
+        J, T = self._lwa.get(Q, frame, lambda: self._jacobian_lwa(Q, frame))
+        return from_local_world_aligned_batch(J, T, reference)
+
+    def _jacobian_lwa(self, Q, frame):
+        """``(N, 6, nv)`` world-axes Jacobians of the body origin, and ``(N, 4, 4)`` poses."""
         plant, tree = self.plant, self._tree
         body_frame = self._bodies[frame].body_frame()
-        out = np.empty((Q.shape[0], 6, self.nv))
+        out, poses = np.empty((Q.shape[0], 6, self.nv)), np.empty((Q.shape[0], 4, 4))
         for n, q in enumerate(Q):
             self._set(q)
             Jd = plant.CalcJacobianSpatialVelocity(
@@ -170,8 +177,8 @@ class DrakeAdapter(Adapter):
                     J[:, c + 2] = Jd[:, s + 2]
                 else:
                     J[:, c] = Jd[:, s]
-            out[n] = from_local_world_aligned(J, self._pose(frame), reference)
-        return out
+            out[n], poses[n] = J, self._pose(frame)
+        return out, poses
 
     def _rotation_FM(self, joint) -> np.ndarray:
         X_FM = joint.frame_on_parent().CalcPose(self.context, joint.frame_on_child())

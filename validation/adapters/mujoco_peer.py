@@ -31,8 +31,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import (REFERENCES, Adapter, Unsupported, file_format, from_local_world_aligned,
-                   import_peer, matrix_to_quat_wxyz, quat_xyzw_to_matrix,
+from .base import (REFERENCES, Adapter, LwaCache, Unsupported, file_format,
+                   from_local_world_aligned_batch, import_peer, matrix_to_quat_wxyz, quat_xyzw_to_matrix,
                    urdf_joint_origins, urdf_kinematics_xml, urdf_mimic_joints)
 
 __all__ = ["MujocoAdapter"]
@@ -191,14 +191,21 @@ class MujocoAdapter(Adapter):
         Q = self._check_Q(Q)
         self._check_reference(reference)
         self._check_frames([frame])
+        if not hasattr(self, "_lwa"):
+            self._lwa = LwaCache()
+        J, T = self._lwa.get(Q, frame, lambda: self._jacobian_lwa(Q, frame))
+        return from_local_world_aligned_batch(J, T, reference)
+
+    def _jacobian_lwa(self, Q, frame):
+        """``(N, 6, nv)`` world-axes Jacobians of the body origin, and ``(N, 4, 4)`` poses."""
         mj, m, d = self._mj, self.model, self.data
         b = self._body(frame)
-        out = np.zeros((Q.shape[0], 6, self.nv))
+        out, poses = np.zeros((Q.shape[0], 6, self.nv)), np.empty((Q.shape[0], 4, 4))
         cols, free, planar = self._columns()
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
         for n, q in enumerate(Q):
             self._forward(q)
-            T = self._pose(b)
+            poses[n] = self._pose(b)
             if m.nv == 0 or b == 0:
                 continue  # nothing moves it; and mj_jacBody crashes on nv = 0
             mj.mj_comPos(m, d)
@@ -214,5 +221,5 @@ class MujocoAdapter(Adapter):
                 # are in the child's axes, turned by theta: J_canonical = J_mj @ R(theta).
                 ct, st = np.cos(q[k]), np.sin(q[k])
                 J[:, c:c + 2] = J[:, c:c + 2] @ np.array([[ct, -st], [st, ct]])
-            out[n] = from_local_world_aligned(J, T, reference)
-        return out
+            out[n] = J
+        return out, poses
