@@ -23,8 +23,12 @@ the target's), weighted by ``W = diag(w_pos I3, w_rot I3)``:
 ``lambda`` (``damping``) keeps the 6x6 system regular at singularities;
 ``mu`` (``lm_damping``) is Levenberg-Marquardt's error-proportional damping:
 large errors take short, stable steps, small errors Gauss-Newton steps.
-Joint limits are respected at every step by projecting onto the box (a
-continuous joint is unbounded). A restart stops when it converges
+Joint limits are respected at every step: a revolute joint that leaves
+its range is first shifted by the multiple of 2 pi that brings it nearest
+the middle of the range (the same pose; kept when that lands inside), then every joint is clamped to its range (a
+continuous joint is unbounded). The shift is what keeps a restart from
+sticking at a bound it could pass by turning the other way round; a mimic
+leader is never shifted (its followers need not be 2 pi-periodic). A restart stops when it converges
 (``|p error| < pos_tolerance`` and ``|rotation error| < rot_tolerance``
 radians); with ``stop_at_first`` (default) a target stops as soon as one of
 its restarts converges; ``patience`` stops a restart whose error has not
@@ -141,6 +145,29 @@ def ik_step(J: np.ndarray, e: np.ndarray, weight: np.ndarray, damping: float, lm
     return np.einsum("bij,bi->bj", Jw, np.linalg.solve(A, ew[..., None])[..., 0])
 
 
+def _wrappable(model) -> np.ndarray:
+    """``(nq,)``: revolute joints with a finite range that no follower mimics."""
+    leaders = {leader for leader, _, _ in model.mimic.values()}
+    mask = np.zeros(model.nq, bool)
+    for j in model.joints:
+        k = j.q_index
+        if j.type == "revolute" and j.name not in leaders and np.isfinite(model.lower[k]) \
+                and np.isfinite(model.upper[k]):
+            mask[k] = True
+    return mask
+
+
+def _project(q: np.ndarray, lower, upper, wrap: np.ndarray) -> np.ndarray:
+    """Into the limits: a revolute joint outside its range shifted by the 2 pi k
+    nearest the range's middle where that lands inside, then everything clamped."""
+    outside = ((q < lower) | (q > upper)) & wrap
+    if outside.any():
+        center = (np.where(wrap, lower, 0.0) + np.where(wrap, upper, 0.0)) / 2  # finite: no inf - inf
+        shifted = q - 2 * math.pi * np.round((q - center) / (2 * math.pi))
+        q = np.where(outside & (shifted >= lower) & (shifted <= upper), shifted, q)
+    return np.clip(q, lower, upper)
+
+
 def _check_robot(robot, nq: int, model) -> None:
     bad = [j.name for j in model.joints if j.type not in _ONE_DOF]
     if bad:
@@ -225,8 +252,9 @@ def solve_ik(robot: Robot, frame, target, *, q_init=None, restarts: int = 8, max
     lower, upper = np.asarray(model.lower, float), np.asarray(model.upper, float)
     q0 = _initial(q_init, restarts, N, nq, lower, upper, seed)
     R = q0.shape[1]
+    wrap = _wrappable(model)
     if respect_limits:
-        q0 = np.clip(q0, lower, upper)
+        q0 = _project(q0, lower, upper, wrap)
     weight = np.array([position_weight] * 3 + [orientation_weight] * 3, dtype=float)
 
     q = q0.reshape(N * R, nq).copy()
@@ -268,7 +296,7 @@ def solve_ik(robot: Robot, frame, target, *, q_init=None, restarts: int = 8, max
             break
         step = ik_step(J, e, weight, damping, lm_damping)
         qa = q[active] + lr * step
-        q[active] = np.clip(qa, lower, upper) if respect_limits else qa
+        q[active] = _project(qa, lower, upper, wrap) if respect_limits else qa
         iterations[active] += 1
     converged = conv_pos & conv_rot
     shape = (N, R)
@@ -363,8 +391,19 @@ def solve_ik_torch(tr, frame, target, *, q_init=None, restarts: int = 8, max_ite
         q0 = torch.tensor(np.array(_initial(q_init.detach().cpu().numpy() if torch.is_tensor(q_init) else q_init,
                                             restarts, N, nq, None, None, None)), **kw)
     R = q0.shape[1]
+    wrap = torch.as_tensor(_wrappable(tr.model), device=tr.device)
+    two_pi = 2 * math.pi
+    zero = torch.zeros_like(lower)
+    center = (torch.where(wrap, lower, zero) + torch.where(wrap, upper, zero)) / 2  # finite: no inf - inf
+
+    def project(x):
+        outside = ((x < lower) | (x > upper)) & wrap
+        shifted = x - two_pi * torch.round((x - center) / two_pi)
+        x = torch.where(outside & (shifted >= lower) & (shifted <= upper), shifted, x)
+        return torch.clamp(x, lower, upper)
+
     if respect_limits:
-        q0 = torch.clamp(q0, lower, upper)
+        q0 = project(q0)
     weight = torch.tensor([position_weight] * 3 + [orientation_weight] * 3, **kw)
 
     q = q0.reshape(N * R, nq).clone()
@@ -406,7 +445,7 @@ def solve_ik_torch(tr, frame, target, *, q_init=None, restarts: int = 8, max_ite
             if not len(active):
                 break
             qa = q[active] + lr * step
-            q[active] = torch.clamp(qa, lower, upper) if respect_limits else qa
+            q[active] = project(qa) if respect_limits else qa
             iterations[active] += 1
     converged = conv_pos & conv_rot
     return IKResult(q=q.reshape(N, R, nq), converged=converged.reshape(N, R),

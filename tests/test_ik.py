@@ -293,3 +293,31 @@ def test_compile_one_ik_step(ur5_serial):
     q1, e1 = compiled(q, goal[:, :3, 3], goal[:, :3, :3], w)
     q2, e2 = step(q, goal[:, :3, 3], goal[:, :3, :3], w)
     assert float((q1 - q2).abs().max()) < 1e-12 and float((e1 - e2).abs().max()) < 1e-12
+
+
+def test_revolute_joints_wrap_instead_of_sticking_at_a_bound():
+    """A step past a revolute joint's bound is shifted by 2 pi when that lands
+    inside the range (the same pose), else clamped; the result is inside the
+    limits and reaches the target (independent FK)."""
+    robot = robot_of("ur5")  # ranges of 4 pi and 2 pi
+    T, tree = reachable_targets(robot, "tool0", 20, seed=18)
+    starts = np.random.default_rng(19).uniform(-6, 6, (8, robot.nq))
+    r = solve_ik(robot, "tool0", T, q_init=starts, max_iterations=50)
+    lo, hi = np.asarray(robot.lower), np.asarray(robot.upper)
+    assert ((r.q >= lo) & (r.q <= hi)).all()
+    assert r.converged_any.all()
+    check_solutions(robot, tree, "tool0", r, T, 1e-3, 1e-2)
+    from finite_screw.ik import _project, _wrappable
+
+    wrap = _wrappable(robot.model)
+    q = np.array([[7.0, -7.0, 3.5, 0.0, 0.0, 0.0]])
+    p = _project(q, lo, hi, wrap)
+    assert np.allclose(p, [[7.0 - 2 * math.pi, -7.0 + 2 * math.pi, 3.5 - 2 * math.pi, 0, 0, 0]])
+    assert np.allclose(robot.forward_kinematics(p), robot.forward_kinematics(q), atol=1e-12)
+    panda = robot_of("panda")  # ranges under 2 pi; the mimic leader (a prismatic finger) never wraps
+    assert not _wrappable(panda.model)[-1]
+    q = np.array([[3.5, 0, 0, 1.0, 0, 1, 0, 0.05]])
+    p = _project(q, panda.lower, panda.upper, _wrappable(panda.model))[0]
+    assert p[0] == 3.5 - 2 * math.pi  # lands inside (-2.8973, 2.8973): shifted
+    assert p[3] == panda.upper[3]  # 1 - 2 pi is below (-3.0718, -0.0698): clamped
+    assert p[7] == panda.upper[7]

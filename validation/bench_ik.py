@@ -10,7 +10,11 @@ targets, the same ``R`` starting configurations (``retry_configs`` shared by
 every target), the same tolerances (1e-3 m, 1e-2 rad), the same iteration
 cap, damping (``regularlization`` 1e-9, ``lm_damping`` 0.1) and ``lr`` 1,
 and both stop a target at its first converged restart
-(pytorch-kinematics: ``early_stopping_any_converged=True``). Two sizes:
+(pytorch-kinematics: ``early_stopping_any_converged=True``). Everything else
+is each solver's default: pytorch-kinematics stops a retry that has not
+improved for 2 iterations and, after the loop, wraps and clamps to the
+limits and runs 10 refinement iterations (so up to 60 steps); ours wraps or
+clamps at every step. Two sizes:
 ``1`` (K single-target calls, one after the other) and ``1000`` targets in
 one call.
 

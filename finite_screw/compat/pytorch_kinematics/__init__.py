@@ -49,7 +49,8 @@ and tests/test_compat_pk_*.py):
 - ``SerialChain(chain, ...)`` keeps the chain's dtype and device unless told.
 - IK: ``PseudoInverseIK`` runs finite-screw's solver (:mod:`finite_screw.ik`):
   the same damped least-squares step, joint limits respected at every step
-  (clamped), converged problems dropped from the batch; the result fields
+  (revolute joints shifted by 2 pi where that lands inside, else clamped),
+  converged problems dropped from the batch; the result fields
   are pytorch-kinematics'. ``line_search`` and ``debug`` plots are not
   supported (InvalidInputError / ignored).
 - Gradients: plain autograd through the screw products on ``fast=False``

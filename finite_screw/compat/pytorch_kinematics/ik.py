@@ -11,8 +11,9 @@ in the serial chain's root frame.
 The step is pytorch-kinematics' damped least squares with its
 Levenberg-Marquardt damping (``regularlization`` is ``lambda``,
 ``lm_damping`` is ``mu``; :mod:`finite_screw.ik` gives the formula). Where it
-differs: joint limits are respected at every step (clamped) instead of by a
-wrap-and-refine pass after the solve; a retry stops when it converges (its
+differs: joint limits are respected at every step (a revolute joint past a
+bound is shifted by 2 pi where that lands inside its range, else clamped)
+instead of by a wrap-and-refine pass after the solve; a retry stops when it converges (its
 solution is the converged ``q``, as pytorch-kinematics' "sticky"
 convergence) and a problem stops when ``early_stopping_any_converged`` and
 one retry converged; ``early_stopping_no_improvement`` stops a retry whose
