@@ -1,6 +1,7 @@
 """The compiled evaluator called from several threads at once.
 
-Its serial kernels release the GIL, so threads really run them side by side;
+Its batch kernels release the GIL, so threads really run them side by side
+(the one-configuration kernels keep it: too short for releasing it to pay);
 nothing they write is shared (each call allocates its scratch, the packed
 model arrays are never written). Threads here call FK and Jacobians on one
 robot (whose plan caches they fill concurrently, from a fresh robot) and on

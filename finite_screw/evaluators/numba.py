@@ -70,9 +70,10 @@ call; the core bench times it beside the serial default).
 
 Threads. Nothing is shared and mutable: every call allocates its own scratch,
 the packed model arrays are never written, and an evaluator's plan caches
-only grow (a plan is a pure function of its key). The serial kernels release
+only grow (a plan is a pure function of its key). The batch kernels release
 the GIL (``nogil``), so threads calling one robot, or several, run them side
-by side; the parallel kernels keep it, so that two of them never launch
+by side (the one-configuration kernels keep it: they are too short for it to
+pay); the parallel kernels keep it, so that two of them never launch
 numba's thread pool at once (its ``workqueue`` layer is not thread-safe).
 
 Layout. A model is packed, per plan, into one float64 array of ``_NP``
@@ -146,7 +147,6 @@ _STREAM, _BLOCKS = 1, 2
 _SC, _POSE, _COL, _NS = 0, 3, 15, 21
 _REF_CODE = {name: i for i, name in enumerate(REFERENCES)}  # world 0, local 1, local_world_aligned 2
 _FLOAT64 = np.dtype(np.float64)
-_NV = {FLOATING: 6, PLANAR: 3, BALL: 3}
 
 # FMA contraction only: every other IEEE rule stays (NaN and inf tests, the
 # order of the additions). A fused multiply-add rounds once instead of twice.
@@ -165,12 +165,15 @@ def _jit_block(fn):
     return numba.njit(cache=True, fastmath=_FASTMATH, error_model="numpy", nogil=True)(fn)
 
 
-def _kernel(signature, parallel=False):
+def _kernel(signature, parallel=False, nogil=True):
     """An entry point for exactly one signature (compiled once, cached on disk).
-    Serial kernels release the GIL; parallel ones keep it (module docstring)."""
+    Batch kernels release the GIL, except the parallel ones (module
+    docstring); the one-configuration kernels keep it (``nogil=False``):
+    they take well under a microsecond, of which releasing and taking the
+    GIL back would be a noticeable share."""
     def wrap(fn):
         return numba.njit(signature, cache=True, fastmath=_FASTMATH, error_model="numpy",
-                          parallel=parallel, nogil=not parallel)(fn)
+                          parallel=parallel, nogil=nogil and not parallel)(fn)
     return wrap
 
 
@@ -477,12 +480,12 @@ def _unpack(m):
 
 @_jit
 def _scratch_one(N, L):
-    """One configuration's screws (N rows and the identity, row N) and each
-    plan row's ``(cos, 2 sin)``."""
-    H = np.empty((N + 1, 8))
+    """One configuration's screws (N rows and the identity, row N) and, in
+    the rows after, each plan row's ``(cos, 2 sin)``: one allocation."""
+    H = np.empty((N + 1 + L, 8))
     H[N, :] = 0.0
     H[N, 0] = 1.0
-    return H, np.empty((L, 2))
+    return H, H[N + 1:]
 
 
 @_jit
@@ -551,6 +554,14 @@ def _write_one(P, plan, H, out):
 
 
 @_jit
+def _set_column(out, v, col):
+    """``out[:, v] = col`` for a 6-tuple, unrolled: a tuple indexed by a loop
+    variable compiles to a copy into memory per access (it measured 1.6x on
+    the one-configuration Jacobian)."""
+    out[0, v], out[1, v], out[2, v], out[3, v], out[4, v], out[5, v] = col
+
+
+@_jit
 def _jacobian_columns_one(P, plan, H, ref, out):
     """One configuration's Jacobian ``out (6, nv)`` of the plan's last node,
     ``H`` its chain (``_chain_one``)."""
@@ -567,14 +578,17 @@ def _jacobian_columns_one(P, plan, H, ref, out):
             R, t = _pose(_row(H, p, 0, 8))
             tw = _moved(R, t, _row(P, i, _XI, 6))
             col = _expressed(ref, Rf, pf, (m * tw[0], m * tw[1], m * tw[2], m * tw[3], m * tw[4], m * tw[5]))
-            for e in range(6):
-                out[e, v] += col[e]  # += : a mimic leader collects its followers
+            # += : a mimic leader collects its followers (unrolled: see _set_column)
+            out[0, v] += col[0]
+            out[1, v] += col[1]
+            out[2, v] += col[2]
+            out[3, v] += col[3]
+            out[4, v] += col[4]
+            out[5, v] += col[5]
             continue
         R, t = _pose(_normalize(_product(_row(P, i, _K, 8), _row(H, i, 0, 8))))
         for j in range(6 if kind == FLOATING else 3):
-            col = _expressed(ref, Rf, pf, _basis_twist(kind, j, R, t))
-            for e in range(6):
-                out[e, v + j] = col[e]
+            _set_column(out, v + j, _expressed(ref, Rf, pf, _basis_twist(kind, j, R, t)))
 
 
 # ---------------------------------------------------------------------- lanes of a block
@@ -777,9 +791,7 @@ def _multi_dof_columns(b0, nb, i, kind, v, ref, P, H, S, out):
         R, t = _pose(_normalize(_product(Kh, _lane(Hi, b))))
         Rf, pf = _get_pose(S, _POSE, b)
         for j in range(6 if kind == FLOATING else 3):
-            col = _expressed(ref, Rf, pf, _basis_twist(kind, j, R, t))
-            for e in range(6):
-                out[b0 + b, e, v + j] = col[e]
+            _set_column(out[b0 + b], v + j, _expressed(ref, Rf, pf, _basis_twist(kind, j, R, t)))
 
 
 @_jit_block
@@ -826,10 +838,10 @@ def _jacobian_range(Q, start, stop, m, out, mode):
                 tw = _moved(R, t, xi)
                 tw = (mu * tw[0], mu * tw[1], mu * tw[2], mu * tw[3], mu * tw[4], mu * tw[5])
                 Rf, pf = _get_pose(S, _POSE, b)
-                col = _expressed(ref, Rf, pf, tw)
+                c0, c1, c2, c3, c4, c5 = _expressed(ref, Rf, pf, tw)  # unpacked: see _set_column
                 o = _COL * LANES + b
-                for e in range(6):
-                    S[o + e * LANES] = col[e]
+                S[o], S[o + LANES], S[o + 2 * LANES] = c0, c1, c2
+                S[o + 3 * LANES], S[o + 4 * LANES], S[o + 5 * LANES] = c3, c4, c5
             for b in range(nb):  # += : a mimic leader collects its followers
                 for e in range(6):
                     out[b0 + b, e, v] += S[(_COL + e) * LANES + b]
@@ -845,7 +857,7 @@ _Q, _MODEL = float64[:, :], float64[:, ::1]  # q: any layout
 _OUT_FK, _OUT_J = float64[:, :, :, ::1], float64[:, :, ::1]
 
 
-@_kernel(int64(float64[:], _MODEL, float64[:, :, ::1]))  # q: any stride
+@_kernel(int64(float64[:], _MODEL, float64[:, :, ::1]), nogil=False)  # q: any stride
 def _fk_one(q, m, out):
     """One configuration ``q (nq,)`` -> ``out (K, 4, 4)``; a status code. The
     lean path: three arguments (each costs the dispatcher time to type)."""
@@ -857,7 +869,7 @@ def _fk_one(q, m, out):
     return status
 
 
-@_kernel(int64(float64[:], _MODEL, float64[:, ::1]))
+@_kernel(int64(float64[:], _MODEL, float64[:, ::1]), nogil=False)
 def _jacobian_one(q, m, out):
     """One configuration's Jacobian ``out (6, nv)``; a status code."""
     P, plan = _unpack(m)
