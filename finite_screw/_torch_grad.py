@@ -34,7 +34,13 @@ import numpy as np
 
 from .model import ONE_DOF, Model
 
-__all__ = ["FKGrad"]
+__all__ = ["FKGrad", "PARALLEL_MIN_BATCH"]
+
+#: The compiled backward runs on numba's threads from this batch size up, on
+#: the calling thread below: in a forward + backward pass at batch 1000 on
+#: panda (2 shared cores) the threaded pass made the whole step ~3x slower
+#: (measured side by side; the note in ``FKGrad.vjp_compiled`` says why).
+PARALLEL_MIN_BATCH = 32768
 
 
 class FKGrad:
@@ -67,8 +73,21 @@ class FKGrad:
         the gradient of the poses of ``out_nodes``."""
         kernel = _compiled_kernel()
         # G as it comes (often a broadcast, stride 0: copying it would cost as much as the pass).
-        return kernel(np.ascontiguousarray(T_all, dtype=np.float64), np.asarray(G, dtype=np.float64),
-                      out_nodes, self.parent, self.q_index, self.mult, self.xi_local, self.nq)
+        args = (np.ascontiguousarray(T_all, dtype=np.float64), np.asarray(G, dtype=np.float64),
+                out_nodes, self.parent, self.q_index, self.mult, self.xi_local, self.nq)
+        if T_all.shape[0] >= PARALLEL_MIN_BATCH:
+            return kernel(*args)
+        import numba
+
+        # One thread: the backward runs right after torch's own OpenMP ops, whose
+        # threads are still spinning, and numba's pool contends with them
+        # (set_num_threads is per calling thread).
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            return kernel(*args)
+        finally:
+            numba.set_num_threads(threads)
 
     # ------------------------------------------------------------------ torch
 

@@ -120,6 +120,27 @@ def test_gradient_matches_plain_path_and_finite_differences(case, regime):
         assert np.abs(g[n] - fd).max() <= FD_RTOL * max(1.0, np.abs(fd).max()), n
 
 
+@pytest.mark.parametrize("threads", ["calling thread", "numba threads"])
+def test_backward_on_either_thread_count(threads, monkeypatch):
+    """The compiled backward on the calling thread (small batches) and on
+    numba's threads (from ``PARALLEL_MIN_BATCH``) equals the plain path's;
+    a frame subset in a shuffled order and a strided (broadcast) gradient."""
+    import finite_screw._torch_grad as tg
+
+    monkeypatch.setattr(tg, "PARALLEL_MIN_BATCH", 0 if threads == "numba threads" else 10**9)
+    fast, plain = pair("pr2")
+    Q = configs("pr2", (300,), "uniform", seed=7)
+    names = model("pr2").frame_names
+    frames = [names[-1], names[5], names[len(names) // 2]]
+    W = torch.as_tensor(np.random.default_rng(8).normal(size=(len(frames), 4, 4)))
+    grads = []
+    for tr in (fast, plain):
+        q = torch.tensor(Q, requires_grad=True)
+        T = tr.forward_kinematics(q, frames)
+        grads.append(torch.autograd.grad((W * T).sum() + T.sum(), q)[0])
+    assert float((grads[0] - grads[1]).abs().max()) < 1e-10
+
+
 @pytest.mark.parametrize("case", ("panda", "pr2"))
 def test_float32_fast_path_within_1e5_m(case):
     fast32 = pair(case, torch.float32)[0]
