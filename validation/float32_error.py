@@ -1,17 +1,18 @@
 """The float32 error of the torch backend, on every example-robot-data robot.
 
-    python -m finite_screw.torch_backend --measure-float32 --out results
     python -m finite_screw.validation.float32_error --out results [--robots panda,ur5] [--configs 1000]
 
 For each robot (fixed base, and again with a floating base) the same
-configurations are evaluated by ``TorchRobot`` in float32 and in float64;
+configurations are evaluated by ``TorchRobot``'s plain torch path (the torch
+evaluator over the robot's Model, ``finite_screw/evaluators/torch.py``) in
+float32 and in float64;
 the float64 run gets the float32-rounded ``q``, so the difference is the
 float32 evaluation's alone (the robot constants are built in float64 and
 cast once). Reported per robot, as the maximum over configurations and
 frames: the position error (m), the rotation error (rad, geodesic) and the
 largest Jacobian entry error (``local_world_aligned``, at the registry's end
 effector, or the last link). Configurations come from
-``validation.sampling`` (uniform, limits and half-turn regimes).
+``finite_screw.validation.sampling`` (uniform, limits and half-turn regimes).
 
 Writes ``float32_error.json`` and ``float32_error.md`` into ``--out``
 atomically (a temporary file, then a rename), with an environment block.
@@ -177,8 +178,6 @@ def _markdown(report: dict) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="float32_error", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--measure-float32", action="store_true",
-                        help="(accepted for `python -m finite_screw.torch_backend --measure-float32`)")
     parser.add_argument("--robots", default="all", help="'all' or comma-separated registry names")
     parser.add_argument("--configs", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
