@@ -146,3 +146,26 @@ def test_defaults_and_bad_names():
         fpk.SerialChain(chain, "tool9")
     with pytest.raises(InvalidInputError, match="chain"):
         fpk.SerialChain("ur5", "tool0")
+
+
+def test_second_derivatives_on_the_default_path():
+    """The package docstring's gradient promise: a Hessian of an FK output on the
+    default (CPU fast) path equals central differences of its gradient."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        serial = fpk.build_serial_chain_from_urdf(urdf_bytes("ur5"), "tool0").to(dtype=torch.float64)
+    th = torch.as_tensor(np.random.default_rng(3).uniform(-2, 2, (1, 6)))
+
+    def f(t):
+        T = serial.forward_kinematics(t).get_matrix()[0]
+        return T[:3, 3].sum() + T[0, 1]
+
+    H = torch.autograd.functional.hessian(f, th).reshape(6, 6)
+
+    def grad(t):
+        t = t.clone().requires_grad_()
+        return torch.autograd.grad(f(t), t)[0][0]
+
+    e, eye = 1e-5, torch.eye(6, dtype=torch.float64)
+    fd = torch.stack([(grad(th + e * eye[k]) - grad(th - e * eye[k])) / (2 * e) for k in range(6)])
+    assert float((H - fd).abs().max()) < 1e-8

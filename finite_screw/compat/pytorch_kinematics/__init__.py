@@ -53,10 +53,12 @@ and tests/test_compat_pk_*.py):
   converged problems dropped from the batch; the result fields
   are pytorch-kinematics'. ``line_search`` and ``debug`` plots are not
   supported (InvalidInputError / ignored).
-- Gradients: plain autograd through the screw products on ``fast=False``
-  robots (any order); the default CPU path's backward is exact but
-  once-differentiable (a Hessian of the poses needs ``TorchRobot(...,
-  fast=False)``, see ``finite_screw.torch_backend``).
+- Gradients are exact, half-turns included. On the CPU the poses come from
+  the compiled kernels with an exact compiled backward, which builds its own
+  graph when asked (``create_graph=True``), so Hessians work on the default
+  path too (checked against finite differences of the gradient in
+  tests/test_compat_pk_chain.py; ``finite_screw.torch_backend`` says when
+  each path runs).
 
 Not covered: ``Transform3d.sample_perturbations``, visuals/geometry of the
 files (``Link.visuals`` is empty), ``PseudoInverseIKWithSVD`` (an alias of
