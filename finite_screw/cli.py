@@ -236,7 +236,7 @@ def _cmd_validate(args) -> int:
         print(f"finite-screw validate: {exc}; known peers: {', '.join(known_systems())}",
               file=sys.stderr)
         return 2
-    except ImportError as exc:  # --scheduler without Dask installed
+    except (ImportError, OSError) as exc:  # --scheduler: no Dask installed, or no cluster there
         print(f"finite-screw validate: {exc}", file=sys.stderr)
         return 2
     files = validation.write_report(result, args.out)
