@@ -245,6 +245,11 @@ def run(names=None, configs: int = 1000, seed: int = 0, frames: int | None = 8, 
                     rows.append(dict(row, status="load-failure", why=f"pinocchio: {exc}"))
                     continue
                 qs = QUANTITIES if not native else QUANTITIES[:3]  # no Hessian on Pinocchio's mimic model
+                if peer.model.nv == 0:
+                    # pin 4.1's computeJointJacobiansTimeVariation segfaults on a model without
+                    # velocities (hector_quadrotor): the empty J-dot is not compared.
+                    qs = tuple(q for q in qs if q != "jacobian_dot")
+                    row["note"] = "nv = 0: J-dot not compared (Pinocchio segfaults on it)"
                 try:
                     worst = compare(robot, peer, Q, V, A, chosen, qs)
                 except Exception as exc:  # noqa: BLE001 - one robot's crash is a row: the sweep goes on
@@ -313,8 +318,9 @@ def markdown(report: dict) -> str:
         worst = max((w["error"] for w in r["errors"].values()), default=0.0)
         checks = "; ".join(f"{k}: peer vs its own FD {c['peer_vs_its_fd']:.1e}, ours vs peer's FD "
                            f"{c['ours_vs_peer_fd']:.1e}" for k, c in r.get("peer_self_check", {}).items())
+        note = f" {r['note']}" if r.get("note") else ""
         lines.append(f"| {r['robot']} | {mode} | {r['peer']} | {r['status']} | {worst:.1e} | "
-                     f"{', '.join(r['over_tolerance'])}{' (' + checks + ')' if checks else ''} |")
+                     f"{', '.join(r['over_tolerance'])}{' (' + checks + ')' if checks else ''}{note} |")
     return "\n".join(lines) + "\n"
 
 
