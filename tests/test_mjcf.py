@@ -430,3 +430,13 @@ def test_pinocchio_root_placement_defect_is_attributed(tmp_path):
     else:
         assert categories(result) == ["root placement lost"]
         assert "root placement lost" in attribute(result, [])
+
+
+@needs_mujoco
+def test_feature_probes_agree_for_us(tmp_path):
+    """The sweep's one-feature probes (each pins a peer defect on its feature) agree for us."""
+    from finite_screw.validation.corpus import PROBES, probe_rows
+
+    rows = probe_rows(tmp_path, 3, np.random.default_rng(0))
+    assert [r["feature"] for r in rows] == list(PROBES)
+    assert all(r["finite_screw"] == "agrees" for r in rows), rows

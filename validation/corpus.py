@@ -655,6 +655,81 @@ def sdf_rows(path: Path, configs: int, rng) -> list[dict]:
     return rows
 
 
+# ---------------------------------------------------------------------- feature probes
+
+_G = '<geom size=".05" mass="1"/>'
+#: One small model per MJCF feature, to pin each peer defect on the feature that shows it.
+PROBES = {
+    "top-level body without a joint, posed":
+        f'<worldbody><body name="base" pos="0.5 0 1" euler="0 0 40">{_G}<body name="link" pos="0 0 .3">{_G}'
+        f'<joint name="j" axis="0 1 0"/></body></body></worldbody>',
+    "joint pos from <default>":
+        f'<default><joint pos="0 0 .2"/></default><worldbody><body name="a">{_G}<joint name="j" axis="1 0 0"/>'
+        f'<body name="b" pos="0 0 .5">{_G}</body></body></worldbody>',
+    "joint ref":
+        f'<worldbody><body name="a">{_G}<joint name="j" axis="0 0 1" ref="30"/><body name="b" pos="1 0 0">{_G}'
+        f'</body></body></worldbody>',
+    "uppercase (extrinsic) eulerseq":
+        f'<compiler eulerseq="XYZ"/><worldbody><body name="a">{_G}<joint name="j"/><body name="b" pos="0 0 1" '
+        f'euler="30 40 50">{_G}<joint name="k" axis="1 0 0"/></body></body></worldbody>',
+    "axisangle with a non-unit axis":
+        f'<worldbody><body name="a">{_G}<joint name="j"/><body name="b" pos="0 0 1" axisangle="1 2 3 40">{_G}'
+        f'<joint name="k" axis="1 0 0"/></body></body></worldbody>',
+    "bodies under <frame>":
+        f'<worldbody><body name="a">{_G}<joint name="j"/><frame pos="0 1 0" euler="0 0 30"><body name="b" '
+        f'pos="1 0 0">{_G}<joint name="k" axis="1 0 0"/></body></frame></body></worldbody>',
+    "several top-level trees":
+        f'<worldbody><body name="a">{_G}<joint name="j"/></body><body name="b" pos="2 0 0">{_G}'
+        f'<joint name="k" axis="1 0 0"/></body></worldbody>',
+    "<replicate>":
+        f'<worldbody><body name="a">{_G}<joint name="j"/><replicate count="2" offset="0 .5 0"><body name="r">'
+        f'{_G}<joint name="k" axis="1 0 0"/></body></replicate></body></worldbody>',
+    "<include>": None,  # written with an included file in probe_rows
+    "several joints in one body":
+        f'<worldbody><body name="a">{_G}<joint name="j1" axis="0 0 1"/><joint name="j2" axis="0 1 0" pos="0 0 .1"/>'
+        f'<body name="b" pos="1 0 0">{_G}</body></body></worldbody>',
+    "joint ref in a body with several joints":
+        f'<worldbody><body name="a">{_G}<joint name="j1" axis="0 0 1" ref="30"/><joint name="j2" axis="0 1 0" '
+        f'ref="-20"/><body name="b" pos="1 0 0">{_G}</body></body></worldbody>',
+    "ball joint":
+        f'<worldbody><body name="a">{_G}<joint name="j" type="ball" pos="0 0 .1"/><body name="b" pos="1 0 0">'
+        f'{_G}</body></body></worldbody>',
+    "hinge with a joint pos":
+        f'<worldbody><body name="a">{_G}<joint name="j" axis="0 0 1" pos=".3 0 0"/><body name="b" pos="1 0 0">'
+        f'{_G}</body></body></worldbody>',
+}
+
+
+def probe_rows(folder: Path, configs: int, rng) -> list[dict]:
+    """Every probe through MuJoCo, us and the peers."""
+    from finite_screw import Robot
+    from finite_screw.io.mjcf import parse_mjcf
+
+    rows = []
+    for feature, body in PROBES.items():
+        path = folder / f"probe_{len(rows)}.xml"
+        if body is None:
+            (folder / f"probe_{len(rows)}_part.xml").write_text(
+                f'<mujoco><worldbody><body name="a">{_G}<joint name="j"/><body name="b" pos="0 0 1">{_G}'
+                f'<joint name="k" axis="1 0 0"/></body></body></worldbody></mujoco>')
+            path.write_text(f'<mujoco><include file="probe_{len(rows)}_part.xml"/></mujoco>')
+        else:
+            path.write_text(f"<mujoco>{body}</mujoco>")
+        row = {"feature": feature}
+        mjm = MujocoModel(path)
+        qposes = [mjm.m.qpos0.copy()] + [mjm.random_qpos(rng) for _ in range(configs)]
+        tree = parse_mjcf(path)
+        ours = compare_ours(mjm, Robot.from_tree(tree), tree, qposes)
+        row["finite_screw"] = "agrees" if ours["pose"] <= POSE_TOL and ours["jacobian"] <= JAC_TOL \
+            and not ours["missing"] else f"disagrees: {ours}"
+        for name, fn in (("pinocchio", pinocchio_mjcf), ("pytorch_kinematics", pytorch_kinematics_mjcf)):
+            result = fn(path, mjm, qposes)
+            row[name] = "not installed" if result["status"] == "not installed" else \
+                (attribute(result, []) or "agrees")
+        rows.append(row)
+    return rows
+
+
 # ---------------------------------------------------------------------- the sweep
 
 
@@ -718,9 +793,14 @@ def run(configs: int, seed: int, peers: bool, packages=PACKAGES, limit: int | No
             r["package"] = package
             urdf_rows.append(r)
     sdf = [r for path in sdf_files() for r in sdf_rows(path, configs, rng)]
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        probes = probe_rows(Path(folder), configs, rng)
     installed = {p: package_dir(p) is not None for p in packages}
     return {"mujoco": mujoco.__version__, "configs": configs, "seed": seed, "pose_tol": POSE_TOL,
-            "jacobian_tol": JAC_TOL, "installed": installed, "mjcf": rows, "urdf": urdf_rows, "sdf": sdf}
+            "jacobian_tol": JAC_TOL, "installed": installed, "mjcf": rows, "urdf": urdf_rows, "sdf": sdf,
+            "probes": probes}
 
 
 def summary(result: dict) -> dict:
@@ -808,6 +888,11 @@ def markdown(result: dict) -> str:
         for key, items in sorted(groups.items(), key=lambda kv: -len(kv[1])):
             out.append(f"- **{key}** ({len(items)} models)")
             out += [f"  - {i}" for i in items]
+    out += ["", "## Feature probes: one small model per MJCF feature, against MuJoCo", "",
+            "Each probe isolates one feature, so a peer's defect is pinned on it.", "",
+            "| feature | finite-screw | Pinocchio | pytorch-kinematics |", "|---|---|---|---|"]
+    for p in result.get("probes", []):
+        out.append(f"| {p['feature']} | {p['finite_screw']} | {p['pinocchio']} | {p['pytorch_kinematics']} |")
     out += ["", "## URDF files shipped by these packages (ours vs Pinocchio, link poses)", ""]
     if not result["urdf"]:
         out.append("None.")
