@@ -169,3 +169,25 @@ def test_second_derivatives_on_the_default_path():
     e, eye = 1e-5, torch.eye(6, dtype=torch.float64)
     fd = torch.stack([(grad(th + e * eye[k]) - grad(th - e * eye[k])) / (2 * e) for k in range(6)])
     assert float((H - fd).abs().max()) < 1e-8
+
+
+def test_top_level_names_cover_pytorch_kinematics():
+    """Every public function and class of pytorch-kinematics' top level, except
+    the listed uncovered ones (file-parser and geometry classes, perturbations)."""
+    import types
+
+    uncovered = {"Box", "Cylinder", "Mesh", "Sphere", "URDF", "SDF", "MjModelBodyViews", "body_to_geoms",
+                 "sample_perturbations", "lru_cache", "Callable", "Dict", "Optional", "Sequence", "Union"}
+    theirs = {k for k in dir(pkk) if not k.startswith("_") and not isinstance(getattr(pkk, k), types.ModuleType)}
+    assert theirs - uncovered <= set(dir(fpk)), sorted(theirs - uncovered - set(dir(fpk)))
+    for module in ("chain", "frame", "ik", "transforms", "rotation_conversions", "so3", "transform3d", "urdf",
+                   "mjcf", "sdf"):
+        assert isinstance(getattr(fpk, module), types.ModuleType), module
+    th = {"a": torch.zeros(3), "b": torch.zeros(3)}
+    for fn in ("get_n_joints", "get_batch_size"):
+        assert getattr(fpk, fn)(th) == getattr(pkk, fn)(th) and getattr(fpk, fn)([0.0, 1.0]) == getattr(pkk, fn)([0.0, 1.0])
+    assert fpk.get_dict_elem_shape(th) == tuple(pkk.get_dict_elem_shape(th))
+    a, n = fpk.ensure_2d_tensor([0.0, 1.0], torch.float64, "cpu")
+    b, m = pkk.ensure_2d_tensor([0.0, 1.0], torch.float64, "cpu")
+    assert torch.equal(a, b) and n == m
+    assert fpk.JOINT_TYPE_MAP == pkk.urdf.JOINT_TYPE_MAP

@@ -61,20 +61,23 @@ and tests/test_compat_pk_*.py):
   each path runs).
 
 Not covered: ``Transform3d.sample_perturbations``, visuals/geometry of the
-files (``Link.visuals`` is empty), ``PseudoInverseIKWithSVD`` (an alias of
-``PseudoInverseIK`` here), MJCF ``assets``.
+files (``Link.visuals`` is empty; no ``Box``/``Cylinder``/``Mesh``/``Sphere``),
+pytorch-kinematics' own parser classes (``URDF``, ``SDF``),
+``PseudoInverseIKWithSVD`` (an alias of ``PseudoInverseIK`` here), MJCF
+``assets``, ``line_search``.
 """
 
 from . import chain, frame, ik, mjcf, sdf, transforms, urdf  # noqa: F401
-from .chain import Chain, SerialChain
+from .chain import Chain, SerialChain, ensure_2d_tensor, get_batch_size, get_dict_elem_shape, get_n_joints
 from .frame import Frame, Joint, Link, Visual
-from .ik import (IKSolution, InverseKinematics, PseudoInverseIK, PseudoInverseIKWithSVD, delta_pose,
-                 gaussian_around_config)
+from .ik import (BacktrackingLineSearch, IKSolution, InverseKinematics, LineSearch, PseudoInverseIK,
+                 PseudoInverseIKWithSVD, delta_pose, gaussian_around_config)
 from .mjcf import build_chain_from_mjcf, build_serial_chain_from_mjcf
 from .sdf import build_chain_from_sdf, build_serial_chain_from_sdf
 from .transforms import *  # noqa: F401,F403
 from .transforms import __all__ as _transforms_all
-from .urdf import build_chain_from_urdf, build_serial_chain_from_urdf
+from .transforms import rotation_conversions, so3, transform3d  # noqa: F401  (pytorch-kinematics has them at the top)
+from .urdf import JOINT_TYPE_MAP, build_chain_from_urdf, build_serial_chain_from_urdf
 
 
 def calc_jacobian(serial_chain: SerialChain, th, tool=None, ret_eef_pose: bool = False):
@@ -87,4 +90,6 @@ __all__ = sorted(set(_transforms_all) | {
     "PseudoInverseIK", "PseudoInverseIKWithSVD", "delta_pose", "gaussian_around_config", "calc_jacobian",
     "build_chain_from_mjcf", "build_serial_chain_from_mjcf", "build_chain_from_sdf",
     "build_serial_chain_from_sdf", "build_chain_from_urdf", "build_serial_chain_from_urdf",
+    "BacktrackingLineSearch", "LineSearch", "JOINT_TYPE_MAP", "ensure_2d_tensor", "get_batch_size",
+    "get_dict_elem_shape", "get_n_joints",
 })

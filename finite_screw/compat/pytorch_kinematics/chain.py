@@ -31,13 +31,54 @@ from ...torch_backend import TorchRobot, torch  # raises the ImportError naming 
 from .frame import Frame, Joint, Link
 from .transforms.transform3d import Transform3d, _as_tensor
 
-__all__ = ["Chain", "SerialChain"]
+__all__ = ["Chain", "SerialChain", "ensure_2d_tensor", "get_batch_size", "get_dict_elem_shape", "get_n_joints"]
 
 # The parameter names of the coordinates of multi-DoF joints.
 _COORDINATES = {"floating": ("x", "y", "z", "qx", "qy", "qz", "qw"), "planar": ("x", "y", "theta"),
                 "ball": ("qx", "qy", "qz", "qw")}
 # pytorch-kinematics' joint type names.
 _PK_TYPE = {"continuous": "revolute"}
+
+
+# ---------------------------------------------------------------------------
+# pytorch-kinematics' module-level helpers on th
+# ---------------------------------------------------------------------------
+
+
+def get_n_joints(th) -> int:
+    """The number of joint values in ``th`` (a tensor's or array's last axis, a list's or dict's length)."""
+    if torch.is_tensor(th) or isinstance(th, np.ndarray):
+        return th.shape[-1]
+    if isinstance(th, (list, dict)):
+        return len(th)
+    raise InvalidInputError(f"th: expected a tensor, array, list or dict, got {type(th).__name__}")
+
+
+def get_dict_elem_shape(th_dict: dict) -> tuple:
+    """The shape of a ``th`` dict's first value (``()`` for a number)."""
+    if not isinstance(th_dict, dict) or not th_dict:
+        raise InvalidInputError("th_dict: expected a non-empty dict of joint values")
+    elem = next(iter(th_dict.values()))
+    return tuple(elem.shape) if torch.is_tensor(elem) or isinstance(elem, np.ndarray) else ()
+
+
+def get_batch_size(th) -> int:
+    """The batch size of ``th`` (a list is one configuration)."""
+    if torch.is_tensor(th) or isinstance(th, np.ndarray):
+        return th.shape[0]
+    if isinstance(th, dict):
+        shape = get_dict_elem_shape(th)
+        return shape[0] if shape else 1
+    if isinstance(th, list):
+        return 1
+    raise InvalidInputError(f"th: expected a tensor, array, list or dict, got {type(th).__name__}")
+
+
+def ensure_2d_tensor(th, dtype, device):
+    """``(th as (N, n), N)``."""
+    th = th if torch.is_tensor(th) else _as_tensor(th, "th", dtype, device)
+    th = th.reshape(1, -1) if th.ndim <= 1 else th
+    return th, th.shape[0]
 
 
 # ---------------------------------------------------------------------------

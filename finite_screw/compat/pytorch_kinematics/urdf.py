@@ -6,7 +6,10 @@ from ...errors import InvalidInputError
 from ...io.urdf import parse_urdf
 from .chain import Chain, SerialChain
 
-__all__ = ["build_chain_from_urdf", "build_serial_chain_from_urdf"]
+__all__ = ["JOINT_TYPE_MAP", "build_chain_from_urdf", "build_serial_chain_from_urdf"]
+
+#: URDF joint types -> pytorch-kinematics' (``Joint.joint_type``).
+JOINT_TYPE_MAP = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic", "fixed": "fixed"}
 
 
 def _text(data, what: str):

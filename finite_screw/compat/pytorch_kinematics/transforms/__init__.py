@@ -6,6 +6,7 @@ from . import math, rotation_conversions, so3, transform3d  # noqa: F401
 from .math import acos_linear_extrapolation, quaternion_angular_distance, quaternion_close, quaternion_slerp
 from .rotation_conversions import (
     axis_and_angle_to_matrix_33,
+    axis_and_angle_to_matrix_44,
     axis_and_d_to_pris_matrix,
     axis_angle_to_matrix,
     axis_angle_to_quaternion,
