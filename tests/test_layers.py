@@ -63,8 +63,10 @@ KNOWN_UPWARD: dict[tuple[str, str], str] = {
 
 #: Modules that must not import numba or torch at module level, directly or
 #: through what they import at module level: the numpy path runs on numpy alone.
-NUMPY_ONLY = ("finite_screw", "finite_screw.robot", "finite_screw.evaluators.numpy", "finite_screw.model",
-              "finite_screw.io.urdf", "finite_screw.settings", "finite_screw.cli")
+NUMPY_ONLY = ("finite_screw", "finite_screw.robot", "finite_screw.evaluators.numpy",
+              "finite_screw.evaluators.second_order", "finite_screw.model", "finite_screw.io.urdf",
+              "finite_screw.io.mjcf", "finite_screw.io.sdf", "finite_screw.settings", "finite_screw.robots",
+              "finite_screw.ik", "finite_screw.cli")
 HEAVY = ("numba", "llvmlite", "torch")
 
 
