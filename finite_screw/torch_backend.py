@@ -265,17 +265,6 @@ class TorchRobot:
                                           backend="numba")
         return torch.from_numpy(T).to(self.dtype)
 
-    # ------------------------------------------------------------------ transitional
-    # The pytorch-kinematics drop-in's old private calls; they go once it uses
-    # forward_kinematics / jacobian_and_pose.
-
-    def _poses(self, qT: torch.Tensor, frames: tuple) -> torch.Tensor:
-        """``forward_kinematics(qT.t(), frames)``, frame-major ``(K, B, 4, 4)``."""
-        return self.forward_kinematics(qT.t(), frames).transpose(0, 1)
-
-    def _jacobian_and_pose(self, qT: torch.Tensor, f: int, reference: str):
-        return self.jacobian_and_pose(qT.t(), f, reference)
-
     # ------------------------------------------------------------------ velocity, acceleration, Hessian
     # Robot's second-order family over tensors (finite_screw/evaluators/torch_second_order.py,
     # docs/second_order.md): torch ops only, differentiable to any order.

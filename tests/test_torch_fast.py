@@ -199,7 +199,7 @@ def test_plain_path_for_floating_base_and_double_backward():
     assert "_FastFKBackward" in grad_fn_names(Tf)
     (gf,) = torch.autograd.grad(Tf[..., :3, 3].sum(), q, create_graph=True)
     (hf,) = torch.autograd.grad(gf.sum(), q)  # the fast path is twice-differentiable too
-    assert float((gf - g).abs().max()) < 1e-12 and float((hf - h).abs().max()) < 1e-12
+    assert float((gf - g).detach().abs().max()) < 1e-12 and float((hf - h).abs().max()) < 1e-12
 
 
 def test_drop_in_takes_the_fast_path():
