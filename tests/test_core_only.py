@@ -317,6 +317,28 @@ def test_an_mjcf_loads_and_evaluates_without_extras(core):
     assert np.abs(T_tip - Rz @ Ry @ _T(p=[0.5, 0, 0])).max() < 1e-12
 
 
+_SDF = """<sdf version="1.7"><model name="m"><link name="base"/><link name="arm"><pose>1 0 0 0 0 0</pose></link>
+<link name="tip"><pose>1.5 0 0 0 0 0</pose></link>
+<joint name="j" type="revolute"><parent>base</parent><child>arm</child><axis><xyz>0 0 1</xyz></axis></joint>
+<joint name="t" type="fixed"><parent>arm</parent><child>tip</child></joint></model></sdf>"""
+
+
+def test_an_sdf_loads_and_evaluates_without_extras(core):
+    """So is the SDF reader: the arm turns about z through its origin (1, 0, 0); the tip is 0.5 further."""
+    out = _ok(core(f"""
+        import json, sys
+        import finite_screw
+        robot = finite_screw.Robot.from_sdf({_SDF!r})
+        T = robot.forward_kinematics([0.6])
+        print(json.dumps({{"frames": list(robot.frame_names), "T": T.tolist(),
+                           "numba": "numba" in sys.modules}}))
+    """))
+    got = json.loads(out)
+    assert got["numba"] is False
+    T_tip = np.array(got["T"])[got["frames"].index("tip")]
+    assert np.abs(T_tip - _T(p=[1, 0, 0]) @ _T(_axis_angle([0, 0, 1], 0.6)) @ _T(p=[0.5, 0, 0])).max() < 1e-12
+
+
 # ---------------------------------------------------------------------- the harness package
 
 
