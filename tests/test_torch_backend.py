@@ -395,3 +395,33 @@ def test_model_kinds_zero_quaternion_refused():
     q[jb.q_slice] = 0.0
     with pytest.raises(InvalidInputError, match="'jb'.*quaternion"):
         tr.forward_kinematics(q)
+
+
+def test_without_numba_the_plain_path_runs_and_numba_is_never_imported():
+    """numba absent (blocked in a fresh interpreter): TorchRobot takes the plain
+    torch path on the CPU, FK + backward and the Jacobian agree with 4x4
+    products / the Jacobian's linear rows, and numba is not imported."""
+    import subprocess
+    import sys
+
+    code = f"""
+import sys
+sys.modules["numba"] = None  # import numba -> ImportError
+import numpy as np, torch
+from finite_screw import Robot
+from finite_screw.torch_backend import TorchRobot
+robot = Robot.from_urdf({str(source("panda"))!r})
+tr = TorchRobot(robot, device="cpu")
+assert tr._fast_grad is None
+q = torch.linspace(-1, 1, robot.nq, dtype=torch.float64).requires_grad_(True)
+T = tr.forward_kinematics(q, ["panda_hand"])[0]
+(g,) = torch.autograd.grad(T[0, 3], q)
+J = tr.jacobian(q.detach(), "panda_hand", "local_world_aligned")
+print(float((g - J[0]).abs().max()))
+print(float(np.abs(T.detach().numpy() - robot.forward_kinematics(q.detach().numpy(), ["panda_hand"])[0]).max()))
+print("numba" in sys.modules and sys.modules["numba"] is not None)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    grad_err, fk_err, imported = out.stdout.split()
+    assert float(grad_err) < 1e-12 and float(fk_err) < 1e-12 and imported == "False"
