@@ -32,7 +32,6 @@ import contextlib
 import importlib.util
 import json
 import math
-import os
 import sys
 import time
 import traceback
@@ -607,7 +606,6 @@ def sdf_files() -> list[Path]:
 def sdf_rows(path: Path, configs: int, rng) -> list[dict]:
     """Our SDF reader against Drake, every model of the file, link poses."""
     from finite_screw import Robot
-    from finite_screw.io.sdf import parse_sdf
 
     label = str(path).split("site-packages/")[-1]
     try:

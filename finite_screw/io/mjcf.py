@@ -437,7 +437,7 @@ class _Reader:
                     if "_T" in child.attrib:  # a replicate copy
                         T = child.attrib["_T"]
                     else:
-                        T = self.pose(child, self.resolved_frame(child, childclass))
+                        T = self.pose(child, _xml.attributes(child))  # frames take nothing from classes
                     cc = child.get("childclass", childclass)
                     self.check_class(child, cc)
                     visit(child, owner, T_owner @ T, cc)
@@ -464,17 +464,13 @@ class _Reader:
             visit(wb, 0, np.eye(4), None)
         return bodies
 
-    def resolved_frame(self, element, childclass):
-        # A frame takes no attributes from classes; it only carries childclass.
-        return _xml.attributes(element)
-
     def check_class(self, element, cls):
         if cls is not None and cls not in self.classes:
             raise self.error(element, f"class {cls!r} is not defined")
 
     # ------------------------------------------------------------ the tree
 
-    def joint_record(self, element, attrs, name, parent, child, origin, body_index) -> Joint:
+    def joint_record(self, element, attrs, name, parent, child, origin) -> Joint:
         jtype = attrs.get("type", "hinge")
         if jtype not in _JOINT_TYPES:
             raise self.error(element, f"unknown joint type {jtype!r} (expected one of {', '.join(_JOINT_TYPES)})")
@@ -619,7 +615,7 @@ class _Reader:
                     child = name if last else fresh(f"{name}/{jname}")
                     links.append(child)
                     roles[child] = "body" if last else "hidden"
-                    joints.append(self.joint_record(e, attrs, jname, parent, child, origin, bi))
+                    joints.append(self.joint_record(e, attrs, jname, parent, child, origin))
                     parent, origin = child, np.eye(4)
             add_sites(bi, name)
             stack.extend(reversed(children.get(bi, [])))
