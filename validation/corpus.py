@@ -18,9 +18,13 @@ A model that MuJoCo compiles and that has a hinge, slide or ball joint is
   MuJoCo's too, and every disagreement is attributed (the peer fails to
   load, a body is missing, the root placement is lost, a wrong pose).
 
+:data:`PROBES` are one small model per MJCF feature, run through the same
+comparisons, so that each peer defect is pinned on the feature that shows it.
 The URDF files these packages ship are read by us and by Pinocchio and
-compared link by link. Results: ``results/corpus_agreement.{json,md}``,
-written atomically.
+compared link by link; the SDF files of the packages and of the drake wheel
+by us and by Drake (:func:`drake_link_poses`, the one Drake glue). Results:
+``results/corpus_agreement.{json,md}``, written atomically. ``make
+validate`` runs it (``make corpus`` installs the packages).
 
 Tolerances (the issue's): poses within 1e-10, Jacobians within 1e-9.
 """
