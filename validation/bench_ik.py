@@ -22,7 +22,10 @@ Reported: success rate (targets with a converged restart, as each solver
 reports it, and "verified": re-checked here with the float64 numpy FK and
 the joint limits), median iterations (ours: the converged restart's steps;
 pytorch-kinematics: its loop count for the call, the only count it keeps),
-and time per solved target. Timings alternate the two solvers in repeats;
+and time per solved target. "Verified" holds the limits to 1e-9: pytorch-kinematics
+clamps to limits it rounded to float32 while parsing, so a solution of its at
+a bound can lie ~1e-7 outside the file's limit and counts as unsolved
+(measured: panda's joint 6 at 3.75250006 > 3.7525). Timings alternate the two solvers in repeats;
 the ratio is the median of the per-repeat ratios (the machine is shared).
 """
 
@@ -231,7 +234,9 @@ def _markdown(rows: list[dict], args) -> str:
             f" | {it(o['median_iterations'])} | {it(p['median_iterations'])}"
             f" | {o['seconds_per_solved_median'] * 1e3:.3f} | {p['seconds_per_solved_median'] * 1e3:.3f}"
             f" | {r['speedup_median']:.1f}x |")
-    lines += ["", "Target: success at least pytorch-kinematics', time per solved target >= 10x less.", ""]
+    lines += ["", "Verified holds the file's limits to 1e-9; pytorch-kinematics clamps to float32-rounded limits, so "
+              "a solution of its at a bound can be ~1e-7 outside and counts as unsolved.", "",
+              "Target: success at least pytorch-kinematics', time per solved target >= 10x less.", ""]
     return "\n".join(lines)
 
 
