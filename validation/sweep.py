@@ -18,7 +18,8 @@ model path.
   worker dies is retried by Dask and then raises ``KilledWorker``: recorded
   through ``on_crash`` like any other exception of the task.
 
-Progress (tqdm, on a terminal) advances as tasks finish, in whatever order.
+Progress advances as tasks finish, in whatever order: a tqdm bar on a terminal,
+one stderr line per finished task otherwise (a log of ``make validate``).
 """
 
 from __future__ import annotations
@@ -31,14 +32,31 @@ from multiprocessing.connection import wait
 __all__ = ["run_tasks"]
 
 
+class _Lines:
+    """Progress for a log (no terminal, or no tqdm): one stderr line per finished task."""
+
+    def __init__(self, total: int):
+        self.total, self.n, self.label = total, 0, ""
+
+    def set_postfix_str(self, label: str) -> None:
+        self.label = label
+
+    def update(self) -> None:
+        self.n += 1
+        print(f"[{self.n}/{self.total}] {self.label} done", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
 def _progress_bar(total: int, enabled: bool):
     if not enabled:
         return None
     try:
         from tqdm import tqdm
     except ImportError:
-        return None
-    return tqdm(total=total, unit="robot", disable=not sys.stderr.isatty())
+        return _Lines(total)
+    return tqdm(total=total, unit="robot") if sys.stderr.isatty() else _Lines(total)
 
 
 def run_tasks(tasks, fn, on_crash, *, jobs: int = 0, scheduler: str | None = None,
