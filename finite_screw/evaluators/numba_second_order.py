@@ -42,10 +42,12 @@ except ImportError as exc:  # pragma: no cover - depends on the install
 
 __all__ = ["NumbaSecondOrderEvaluator"]
 
-_jit_kernel = numba.njit(cache=True, nogil=True, error_model="numpy")
+#: Multiply-adds may be fused (one rounding instead of two); no other IEEE rule is relaxed.
+_FASTMATH = {"contract"}
+_jit_kernel = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=_FASTMATH)
 # The small helpers are inlined into the kernels: a call with array arguments
 # costs reference counting that dominates their few flops.
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always", fastmath=_FASTMATH)
 _WORLD, _LOCAL, _LWA = 0, 1, 2  # reference codes, REFERENCES order
 
 
@@ -192,6 +194,33 @@ def _joint_h(q, kind, k, mult, offset, xi, Kh, Kinv, out, tmp, G):
 
 
 @_jit
+def _one_dof_product(kind, x, xi, h2, out):
+    """``h_joint(x) △ h2`` for a revolute (kind 1) or prismatic (kind 2) joint: the
+    terms of ``_product`` with ``h_joint = (cos, 2 sin xi_w, 0, 2 sin xi_v)``, resp.
+    ``(1, 0, 0, x xi_v)``, without its zeros."""
+    w2, a20, a21, a22, c2, b20, b21, b22 = h2[0], h2[1], h2[2], h2[3], h2[4], h2[5], h2[6], h2[7]
+    if kind == 1:
+        c, s = math.cos(x / 2), 2 * math.sin(x / 2)
+        s0, s1, s2 = s * xi[0], s * xi[1], s * xi[2]  # a1
+        t0, t1, t2 = s * xi[3], s * xi[4], s * xi[5]  # b1
+        out[0] = c * w2 - (s0 * a20 + s1 * a21 + s2 * a22) / 4
+        out[1] = w2 * s0 + c * a20 - 0.5 * (s1 * a22 - s2 * a21)
+        out[2] = w2 * s1 + c * a21 - 0.5 * (s2 * a20 - s0 * a22)
+        out[3] = w2 * s2 + c * a22 - 0.5 * (s0 * a21 - s1 * a20)
+        out[4] = c * c2 - ((s0 * b20 + s1 * b21 + s2 * b22) + (a20 * t0 + a21 * t1 + a22 * t2)) / 4
+        out[5] = w2 * t0 + c * b20 - 0.5 * ((s1 * b22 - s2 * b21) + (t1 * a22 - t2 * a21)) + c2 * s0
+        out[6] = w2 * t1 + c * b21 - 0.5 * ((s2 * b20 - s0 * b22) + (t2 * a20 - t0 * a22)) + c2 * s1
+        out[7] = w2 * t2 + c * b22 - 0.5 * ((s0 * b21 - s1 * b20) + (t0 * a21 - t1 * a20)) + c2 * s2
+    else:
+        t0, t1, t2 = x * xi[3], x * xi[4], x * xi[5]  # b1
+        out[0], out[1], out[2], out[3] = w2, a20, a21, a22
+        out[4] = c2 - (a20 * t0 + a21 * t1 + a22 * t2) / 4
+        out[5] = w2 * t0 + b20 - 0.5 * (t1 * a22 - t2 * a21)
+        out[6] = w2 * t1 + b21 - 0.5 * (t2 * a20 - t0 * a22)
+        out[7] = w2 * t2 + b22 - 0.5 * (t0 * a21 - t1 * a20)
+
+
+@_jit
 def _columns(q, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H, hj, tmp, G, Rc, pc):
     """The path's columns ``C (P, 6)`` and the frame pose ``(R, p)``; ``H (L, 8)`` .. ``pc``: scratch."""
     L = kind.shape[0]
@@ -199,12 +228,16 @@ def _columns(q, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R,
         if l > 0 and (kind[l] == 0 or qi[l] < 0):  # a fixed joint: the parent's screw, exactly
             H[l, :] = H[l - 1]
             continue
+        if l > 0 and (kind[l] == 1 or kind[l] == 2):
+            _one_dof_product(kind[l], mult[l] * q[qi[l]] + offset[l], xi[l], H[l - 1], H[l])
+            continue
         _joint_h(q, kind[l], qi[l], mult[l], offset[l], xi[l], Kh[l], Kinv[l], hj, tmp, G)
         if l == 0:
             H[0, :] = hj
         else:
+            # Not renormalised: the norm w^2 + |a|^2/4 is multiplicative, so a product of unit
+            # screws is unit to a few ulps per product, and _pose divides by it exactly.
             _product(hj, H[l - 1], H[l])
-            _normalize(H[l])
     for c in range(col_node.shape[0]):
         l = col_node[c]
         if kind[l] == 1 or kind[l] == 2:
