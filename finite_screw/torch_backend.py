@@ -72,7 +72,9 @@ def default_device() -> torch.device:
 
 def _tracing(q: torch.Tensor) -> bool:
     """True under ``torch.compile`` or a ``torch.func`` transform (vmap, grad,
-    jacrev, ...), where a tensor's values cannot be read."""
+    jacrev, ...), where a tensor's values cannot be read. (torch 2.x has no
+    public test for a functorch-wrapped tensor; this private one is what
+    ``torch.func`` itself uses.)"""
     return torch.compiler.is_compiling() or torch._C._functorch.is_functorch_wrapped_tensor(q)
 
 
@@ -163,7 +165,7 @@ class TorchRobot:
             if not (q.dtype.is_floating_point or q.dtype in (torch.int32, torch.int64, torch.bool)):
                 raise InvalidInputError(f"{name}: expected a real tensor, got dtype {q.dtype}")
             q = q.to(dtype=self.dtype, device=self.device)
-        if q.numel() and not _tracing(q):
+        if not _tracing(q) and q.numel():
             self._check_values(q, name)
         return q
 
@@ -233,11 +235,14 @@ class TorchRobot:
         ``'local_world_aligned'`` (the frame origin's velocity and the angular
         velocity, world axes; what pytorch-kinematics returns). Columns of
         joints not between the frame and the root are 0."""
-        return self.jacobian_and_pose(q, frame, reference, _with_pose=False)[0]
+        return self._jacobian(q, frame, reference, with_pose=False)[0]
 
-    def jacobian_and_pose(self, q, frame, reference: str = "world", *, _with_pose: bool = True):
+    def jacobian_and_pose(self, q, frame, reference: str = "world"):
         """``(jacobian(q, frame, reference) (..., 6, nv), T_world_frame (..., 4, 4))``
         from one pass."""
+        return self._jacobian(q, frame, reference, with_pose=True)
+
+    def _jacobian(self, q, frame, reference: str, with_pose: bool):
         f = self.frame_index(frame)
         check_reference(reference)
         q = self.check_q(q)
@@ -245,7 +250,7 @@ class TorchRobot:
         qf = _flat(q)
         if self._takes_fast_path(qf) and not (torch.is_grad_enabled() and qf.requires_grad):
             q64 = _numpy64(qf)
-            if _with_pose:
+            if with_pose:
                 J, T = self.robot.jacobian_and_pose(q64, f, reference, backend="numba")
                 T = torch.from_numpy(T).to(self.dtype).reshape(batch + (4, 4))
             else:
