@@ -171,3 +171,27 @@ def test_sdf_velocity_and_effort_limits():
     chain = fpk.build_chain_from_sdf(SDF)
     assert chain.get_joint_velocity_limits() == ([-3.0, -math.inf], [3.0, math.inf])
     assert chain.get_joint_effort_limits() == ([-10.0, -math.inf], [10.0, math.inf])
+
+
+def test_mjcf_body_with_two_joints():
+    """A documented difference: pytorch-kinematics refuses a body with several
+    joints; here it is one frame whose joints are consecutive parameters (the
+    first on a hidden node), every one a Joint with its limits."""
+    xml = """<mujoco><default><geom size="0.02" mass="0.1"/></default><worldbody>
+    <body name="b"><geom type="sphere"/><joint name="ja" type="hinge" axis="0 0 1"/>
+    <joint name="jb" type="hinge" axis="0 1 0" range="-1 1" pos="0.1 0 0"/>
+    <body name="c" pos="0 0 1"><geom type="sphere"/><joint name="jc" type="slide" range="0 1"/></body></body>
+    </worldbody></mujoco>"""
+    chain = fpk.build_chain_from_mjcf(xml).to(dtype=torch.float64)
+    assert chain.get_joint_parameter_names() == ["ja", "jb", "jc"]
+    assert [j.name for j in chain.get_joints()] == ["ja", "jb", "jc"] and chain.find_joint("ja").limits is None
+    assert chain.get_joint_limits() == ([-math.inf, -math.radians(1), 0.0], [math.inf, math.radians(1), 1.0])
+    assert chain.get_frame_names(exclude_fixed=False) == ["world", "b", "c"]
+    th = np.random.default_rng(3).uniform(0, 0.9, (4, 3))
+    th[:, 1] *= math.radians(1)
+    ref = mujoco_poses(xml, th)
+    fk = chain.forward_kinematics(torch.as_tensor(th))
+    for name in ("b", "c"):
+        assert np.abs(fk[name].get_matrix().numpy() - ref[name]).max() < 1e-12, name
+    serial = fpk.build_serial_chain_from_mjcf(xml, "c").to(dtype=torch.float64)
+    assert serial.get_joint_parameter_names() == ["ja", "jb", "jc"] and serial.jacobian(th).shape == (4, 6, 3)

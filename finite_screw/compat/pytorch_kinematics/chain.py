@@ -150,29 +150,32 @@ class Chain:
         self._root = self._build_frames()
 
     def _build_frames(self) -> Frame:
-        """The ``Frame`` tree of pytorch-kinematics (names, joints, limits, offsets)."""
+        """The ``Frame`` tree of pytorch-kinematics (names, joints, limits,
+        offsets) over the visible frames; ``self._joints`` holds a ``Joint``
+        for every joint of the file, those of hidden nodes (an MJCF body's
+        earlier joints) included."""
         robot, tree, model = self.robot, self._tree, self.robot.model
         info = {j.name: j for j in robot.joints}
         kw = dict(dtype=self.dtype, device=self.device)
+        self._joints: dict[str, Joint] = {}
+        for j in tree.joints:
+            ji = info.get(j.name)
+            limits = velocity = effort = None
+            if ji is not None:
+                lo, hi = float(model.lower[ji.q_index]), float(model.upper[ji.q_index])
+                limits = None if (math.isinf(lo) and math.isinf(hi)) else (lo, hi)
+                velocity = None if ji.velocity is None else (-float(ji.velocity), float(ji.velocity))
+                effort = None if ji.effort is None else (-float(ji.effort), float(ji.effort))
+            elif j.type != "fixed":  # a mimic follower (mimic=True): the file's limits
+                limits = (float(j.lower), float(j.upper))
+            self._joints[j.name] = Joint(
+                j.name, offset=Transform3d(matrix=torch.tensor(np.asarray(j.origin), **kw)),
+                joint_type=_PK_TYPE.get(j.type, j.type), axis=np.asarray(j.axis, dtype=float), limits=limits,
+                velocity_limits=velocity, effort_limits=effort, **kw)
         frames: dict[str, Frame] = {}
         root = None
         for name, (parent, joint_name) in robot.tree.items():
-            joint = Joint()
-            if joint_name is not None and joint_name in {j.name for j in tree.joints}:
-                j = tree.joint(joint_name)
-                ji = info.get(joint_name)
-                limits = velocity = effort = None
-                if ji is not None:
-                    lo, hi = float(model.lower[ji.q_index]), float(model.upper[ji.q_index])
-                    limits = None if (math.isinf(lo) and math.isinf(hi)) else (lo, hi)
-                    velocity = None if ji.velocity is None else (-float(ji.velocity), float(ji.velocity))
-                    effort = None if ji.effort is None else (-float(ji.effort), float(ji.effort))
-                elif j.type != "fixed":  # a mimic follower (mimic=True): the file's limits
-                    limits = (float(j.lower), float(j.upper))
-                joint = Joint(joint_name, offset=Transform3d(matrix=torch.tensor(np.asarray(j.origin), **kw)),
-                              joint_type=_PK_TYPE.get(j.type, j.type), axis=np.asarray(j.axis, dtype=float),
-                              limits=limits, velocity_limits=velocity, effort_limits=effort, **kw)
-            frame = Frame(name, link=Link(name), joint=joint)
+            frame = Frame(name, link=Link(name), joint=self._joints.get(joint_name) or Joint())
             frames[name] = frame
             if parent is None:
                 root = frame
@@ -214,16 +217,23 @@ class Chain:
 
     def find_joint(self, name: str):
         """The ``Joint`` called ``name``, or None."""
-        return next((f.joint for f in self._walk() if f.joint.name == name), None)
+        return self._joints.get(name) if isinstance(name, str) else None
 
     def get_joints(self, exclude_fixed: bool = True) -> list:
         """The ``Joint`` objects depth-first: with ``exclude_fixed`` the moving
         ones, in parameter order (one per joint: a floating joint is one
         Joint of 7 parameters); else every joint, fixed ones included."""
         if exclude_fixed:
-            by_name = {f.joint.name: f.joint for f in self._walk()}
-            return [by_name[j.name] for j in self.robot.joints]
-        return [f.joint for f in self._walk() if f.joint.name is not None]
+            return [self._joints[j.name] for j in self.robot.joints]
+        return [self._joints[j.name] for j in self._tree_order()]
+
+    def _tree_order(self, link=None) -> list:
+        """The file's joints depth-first from ``link`` (the root), children in file order."""
+        out = []
+        for j in self._tree.child_joints(self._tree.root if link is None else link):
+            out.append(j)
+            out += self._tree_order(j.child)
+        return out
 
     def get_links(self) -> list:
         return [f.link for f in self._walk()]
