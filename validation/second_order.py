@@ -28,8 +28,11 @@ Peers, per mode:
 - ``pinocchio-mimic`` (mimic followed only): Pinocchio's own mimic model
   (``mimic=True``). pin 4.1 has no kinematic Hessian for it ("does not support
   Joint Mimic"), and its LOCAL J-dot of frames below a follower disagrees with
-  its own finite differences (docs/peers.md); the report shows it, the
-  verdict uses ``pinocchio``.
+  its own finite differences (the report shows both); the verdict uses
+  ``pinocchio``.
+- ``mujoco`` (followers independent, 1-DoF robots, ``--mujoco-configs``
+  configurations): ``mj_jacDot`` at the frame origin against our
+  ``local_world_aligned`` J-dot.
 
 The small translation layer (``PinocchioSecondOrder``) maps joints by name,
 continuous joints to ``(cos, sin)``, planar joints to ``(x, y, cos, sin)``; a
@@ -171,6 +174,63 @@ class PinocchioSecondOrder:
         return (J[0] - J[1]) / (2 * e)
 
 
+class MujocoJacobianDot:
+    """MuJoCo's ``mj_jacDot`` at a frame's origin: our ``local_world_aligned`` J-dot.
+
+    Built on the harness's MuJoCo adapter (its URDF preparation and ``mj_q``);
+    only robots whose moving joints are all 1-DoF, followers independent
+    (MuJoCo's mimic equality constraints do not move kinematics; its free and
+    planar joints use other velocity coordinates). Sequence:
+    ``mj_kinematics``, ``mj_comPos``, ``mj_comVel`` (qvel set), then ``mj_jacDot``.
+    """
+
+    def __init__(self, urdf_path, robot):
+        from .adapters.mujoco_peer import MujocoAdapter
+
+        if any(t not in ("revolute", "continuous", "prismatic") for t in robot.joint_types) or robot.mimic:
+            raise ValueError("mujoco J-dot peer: 1-DoF joints only, followers independent")
+        self.adapter = MujocoAdapter(urdf_path, mimic=False, joint_names=list(robot.joint_names))
+        self.mj, m = self.adapter._mj, self.adapter.model
+        J = self.mj.mjtObj.mjOBJ_JOINT
+        # our velocity -> MuJoCo dof, by joint name
+        self.dof = np.array([int(m.jnt_dofadr[self.mj.mj_name2id(m, J, j.name)]) for j in robot.joints], dtype=int)
+
+    def body(self, frame: str) -> int:
+        return self.mj.mj_name2id(self.adapter.model, self.mj.mjtObj.mjOBJ_BODY, frame)
+
+    def jacobian_dot(self, q, v, frame) -> np.ndarray | None:
+        """``(6, nv)`` rows (v; w), or None where MuJoCo has no body of its own for the frame."""
+        mj, m, d = self.mj, self.adapter.model, self.adapter.data
+        b = self.body(frame)
+        if b <= 0 or m.nv == 0:
+            return None
+        d.qpos[:] = self.adapter.mj_q(q)
+        d.qvel[:] = 0.0
+        d.qvel[self.dof] = v
+        mj.mj_kinematics(m, d)
+        mj.mj_comPos(m, d)
+        mj.mj_comVel(m, d)
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mj.mj_jacDot(m, d, jacp, jacr, d.xpos[b].copy(), b)
+        return np.concatenate([jacp, jacr])[:, self.dof]
+
+
+def compare_mujoco(robot, peer: MujocoJacobianDot, Q, V, frames) -> dict:
+    """Worst ``|ours - mj_jacDot|`` (local_world_aligned J-dot) and where it is."""
+    worst = {"error": 0.0, "frame": None, "config": None, "compared": 0}
+    for f in frames:
+        mine = robot.jacobian_time_variation(Q, V, f, "local_world_aligned")
+        for n in range(len(Q)):
+            theirs = peer.jacobian_dot(Q[n], V[n], f)
+            if theirs is None:
+                break
+            worst["compared"] += 1
+            err = float(np.max(np.abs(mine[n] - theirs))) if theirs.size else 0.0
+            if err > worst["error"] or worst["frame"] is None:
+                worst.update(error=err, frame=f, config=n)
+    return worst
+
+
 def ours(robot, Q, V, A, frame, reference, quantity, backend="auto"):
     """Our batched value of ``quantity``."""
     if quantity == "jacobian_dot":
@@ -213,7 +273,8 @@ def compare(robot, peer: PinocchioSecondOrder, Q, V, A, frames, quantities=QUANT
     return worst
 
 
-def run(names=None, configs: int = 1000, seed: int = 0, frames: int | None = 8, progress=None) -> dict:
+def run(names=None, configs: int = 1000, seed: int = 0, frames: int | None = 8, progress=None,
+        mujoco_configs: int = 100) -> dict:
     from finite_screw import robots as registry
     from finite_screw.validation.sampling import sample
 
@@ -282,6 +343,22 @@ def run(names=None, configs: int = 1000, seed: int = 0, frames: int | None = 8, 
                 rows.append(row)
                 if progress:
                     progress(row)
+            if not mimic and mujoco_configs:
+                row = dict(robot=name, mimic=mimic, peer="mujoco", nq=robot.nq, nv=robot.nv,
+                           frames=len(chosen), configs=min(configs, mujoco_configs))
+                try:
+                    mpeer = MujocoJacobianDot(path, robot)
+                    n = row["configs"]
+                    w = compare_mujoco(robot, mpeer, Q[:n], V[:n], chosen)
+                except Exception as exc:  # noqa: BLE001 - not loadable there: a row, not a crash
+                    rows.append(dict(row, status="skipped", why=f"mujoco: {type(exc).__name__}: {exc}"))
+                    continue
+                row["errors"] = {"jacobian_dot/local_world_aligned": w}
+                row["over_tolerance"] = [] if w["error"] <= TOLERANCE else ["jacobian_dot/local_world_aligned"]
+                row["status"] = "PASS" if not row["over_tolerance"] else "FAIL"
+                rows.append(row)
+                if progress:
+                    progress(row)
     return dict(configs=configs, seed=seed, frames_per_robot=frames, tolerance=TOLERANCE, rows=rows,
                 worst=_worst(rows))
 
@@ -340,6 +417,8 @@ def main(argv=None) -> int:
     p.add_argument("--configs", type=int, default=1000)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--frames", type=int, default=8, help="frames per robot, the deepest first (0: every frame)")
+    p.add_argument("--mujoco-configs", type=int, default=100,
+                   help="configurations for the MuJoCo mj_jacDot peer (0: none)")
     p.add_argument("--out", default="results")
     args = p.parse_args(argv)
     names = None if not args.robots else [x.strip() for x in args.robots.split(",") if x.strip()]
@@ -349,12 +428,12 @@ def main(argv=None) -> int:
         print(f"  {row['status']:5s} {row['robot']} ({'followed' if row['mimic'] else 'independent'}, "
               f"{row['peer']}): worst {worst:.1e}, {row.get('seconds', 0):.1f} s", flush=True)
 
-    report = run(names, args.configs, args.seed, args.frames or None, progress)
+    report = run(names, args.configs, args.seed, args.frames or None, progress, args.mujoco_configs)
     files = write(report, args.out)
     for k, w in sorted(report["worst"].items()):
         print(f"  worst {k}: {w['error']:.2e} ({w['robot']}, {w['frame']})")
     print("  wrote " + ", ".join(str(f) for f in files.values()))
-    failed = [r for r in report["rows"] if r["status"] == "FAIL" and r.get("peer") == "pinocchio"]
+    failed = [r for r in report["rows"] if r["status"] == "FAIL" and r.get("peer") in ("pinocchio", "mujoco")]
     return 1 if failed else 0
 
 
