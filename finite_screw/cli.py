@@ -81,6 +81,10 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--jobs", type=int, default=1,
                    help="worker processes, one robot at a time each; a crash of a peer is a "
                         "recorded failure (default 1; 0: in this process, unisolated)")
+    v.add_argument("--robot-timeout", type=float, default=None, metavar="SECONDS",
+                   help="with --jobs >= 1: a robot running longer is killed and recorded as a "
+                        "failure; counted from when it is handed to a worker, so a fresh worker's "
+                        "imports are included: be generous (default: no limit)")
     v.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run the robots on an existing Dask cluster (tcp://host:8786)")
     v.add_argument("--mimic", choices=("independent", "followed", "both"), default="both",
@@ -231,7 +235,7 @@ def _cmd_validate(args) -> int:
             fk_tol=compare.FK_TOL if args.fk_tol is None else args.fk_tol,
             jac_tol=compare.JAC_TOL if args.jac_tol is None else args.jac_tol,
             mimic=args.mimic, progress=True, command=command, jobs=args.jobs,
-            scheduler=args.scheduler)
+            scheduler=args.scheduler, robot_timeout=args.robot_timeout)
     except UnknownPeerError as exc:
         print(f"finite-screw validate: {exc}; known peers: {', '.join(known_systems())}",
               file=sys.stderr)

@@ -55,6 +55,14 @@ def test_a_crashing_peer_is_a_recorded_failure_and_the_sweep_goes_on():
     assert not result.ok
 
 
+def test_a_hung_peer_is_killed_after_the_robot_timeout():
+    result = harness.run_validation([PLANAR_2R, TREE], configs=4, jobs=1, robot_timeout=5,
+                                    peers=("pinocchio", "third_party_adapters:Hangs"))
+    (crash,) = [f for f in result.load_failures if f.stage == "crash"]
+    assert crash.robot == "planar_2r" and "robot-timeout" in crash.error
+    assert {r.robot for r in result.records} == {"tree_all_types"}
+
+
 def _square(x):
     return x * x
 

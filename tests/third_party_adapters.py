@@ -90,3 +90,16 @@ class Unsupported2R(FiniteScrewAdapter):
 class BadClass(FiniteScrewAdapter):
     name = "bad-class"
     tolerance_class = "float16"
+
+
+class Hangs(FiniteScrewAdapter):
+    """Never returns on planar_2r: a hung peer."""
+
+    name = "hangs"
+
+    def __init__(self, path, **kw):
+        import time
+
+        super().__init__(path, **kw)
+        if "planar_2r" in str(path):
+            time.sleep(600)

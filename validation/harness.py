@@ -649,7 +649,7 @@ def run_validation(robots="all", configs: int = 1000, seed: int = 0,
                    fk_tol: float = compare.FK_TOL, jac_tol: float = compare.JAC_TOL,
                    mimic: str = "both", progress: bool = False,
                    command: str | None = None, jobs: int = 0,
-                   scheduler: str | None = None) -> Result:
+                   scheduler: str | None = None, robot_timeout: float | None = None) -> Result:
     """Compare finite-screw with ``peers`` on ``robots``; never raises on a peer.
 
     ``peers``: names, entry-point names or ``module:Class`` specs (see
@@ -657,8 +657,9 @@ def run_validation(robots="all", configs: int = 1000, seed: int = 0,
     ``fk_tol`` / ``jac_tol`` are the float64-class tolerances (see
     ``validation.compare``). ``mimic`` is ``'independent'``, ``'followed'`` or
     ``'both'``. ``jobs=0`` runs in this process; ``jobs >= 1`` in that many
-    worker processes (a crash of one robot is a recorded failure);
-    ``scheduler`` an address of a Dask cluster. All give the same records.
+    worker processes (a crash of one robot is a recorded failure, and so is a
+    robot running past ``robot_timeout`` seconds); ``scheduler`` an address of
+    a Dask cluster. All give the same records.
     """
     from . import sweep
 
@@ -676,7 +677,7 @@ def run_validation(robots="all", configs: int = 1000, seed: int = 0,
 
     t0 = time.perf_counter()
     outcomes = sweep.run_tasks(tasks, compare_robot, crashed, jobs=jobs, scheduler=scheduler,
-                               progress=progress)
+                               progress=progress, timeout=robot_timeout)
     records = tuple(r for o in outcomes for r in o.records)
     failures = tuple(f for o in outcomes for f in o.failures)
     skipped = tuple(s for o in outcomes for s in o.skipped)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import sys
+import time
 import traceback
 from multiprocessing.connection import wait
 
@@ -60,8 +61,14 @@ def _progress_bar(total: int, enabled: bool):
 
 
 def run_tasks(tasks, fn, on_crash, *, jobs: int = 0, scheduler: str | None = None,
-              progress: bool = False) -> list:
-    """``[fn(t) for t in tasks]``, possibly in parallel; a crash gives ``on_crash(t, why)``."""
+              progress: bool = False, timeout: float | None = None) -> list:
+    """``[fn(t) for t in tasks]``, possibly in parallel; a crash gives ``on_crash(t, why)``.
+
+    ``timeout`` (worker processes only): seconds one task may run, counted from
+    when it is handed to a worker (a fresh worker's imports included); a worker
+    past it is killed, the task recorded through ``on_crash``, and a fresh
+    worker takes the next task.
+    """
     tasks = list(tasks)
     if jobs < 0:
         raise ValueError(f"jobs must be >= 0, got {jobs}")
@@ -81,7 +88,7 @@ def run_tasks(tasks, fn, on_crash, *, jobs: int = 0, scheduler: str | None = Non
                 out.append(fn(task))
                 done(task)
             return out
-        return _processes(tasks, fn, on_crash, jobs, done)
+        return _processes(tasks, fn, on_crash, jobs, done, timeout)
     finally:
         if bar is not None:
             bar.close()
@@ -112,6 +119,7 @@ class _Worker:
         self.proc.start()
         child.close()
         self.index = None  # the task it is running
+        self.started = 0.0
 
     def stop(self):
         try:
@@ -138,19 +146,37 @@ def _why(proc) -> str:
     return f"the worker process exited with status {code} while running this robot"
 
 
-def _processes(tasks, fn, on_crash, jobs, done):
+def _processes(tasks, fn, on_crash, jobs, done, timeout=None):
     ctx = mp.get_context("spawn")  # no inherited threads or library state
     results = [None] * len(tasks)
     todo = list(range(len(tasks)))[::-1]
     workers = [_Worker(ctx, fn) for _ in range(min(jobs, len(tasks)))]
+
+    def give(w):
+        w.index = todo.pop() if todo else None
+        if w.index is not None:
+            w.started = time.monotonic()
+            w.conn.send(tasks[w.index])
+
     try:
         for w in workers:
-            if todo:
-                w.index = todo.pop()
-                w.conn.send(tasks[w.index])
+            give(w)
         while any(w.index is not None for w in workers):
             busy = {w.conn: w for w in workers if w.index is not None}
-            for conn in wait(list(busy)):
+            ready = wait(list(busy), timeout=None if timeout is None else 1.0)
+            if timeout is not None:
+                for w in list(busy.values()):
+                    if w.conn not in ready and time.monotonic() - w.started > timeout:
+                        w.proc.kill()
+                        w.proc.join()
+                        i = w.index
+                        results[i] = on_crash(tasks[i], f"the worker ran past --robot-timeout "
+                                              f"({timeout:g} s) on this robot and was killed")
+                        w.conn.close()
+                        workers[workers.index(w)] = w = _Worker(ctx, fn)
+                        done(tasks[i])
+                        give(w)
+            for conn in ready:
                 w = busy[conn]
                 i = w.index
                 try:
@@ -163,10 +189,7 @@ def _processes(tasks, fn, on_crash, jobs, done):
                     w.conn.close()
                     workers[workers.index(w)] = w = _Worker(ctx, fn)
                 done(tasks[i])
-                w.index = None
-                if todo:
-                    w.index = todo.pop()
-                    w.conn.send(tasks[w.index])
+                give(w)
     finally:
         for w in workers:
             w.stop()
