@@ -237,6 +237,12 @@ def test_pseudo_inverse_ik_bad_input_and_unreachable():
     bad[0, 0, 3] = math.nan
     with pytest.raises(InvalidInputError, match="target_poses: non-finite"):
         ik.solve(fpk.Transform3d(matrix=bad))
+    with pytest.raises(InvalidInputError, match="target_poses: expected"):
+        ik.solve(torch.zeros(2, 3, 4, dtype=torch.float64))
+    with pytest.raises(InvalidInputError, match="target_poses: the rotation block"):
+        ik.solve(fpk.Transform3d(matrix=2 * goal[:2]))
+    with pytest.raises(InvalidInputError, match="line_search"):
+        fpk.PseudoInverseIK(ours, num_retries=2, joint_limits=limits, line_search=fpk.BacktrackingLineSearch())
     with pytest.raises(InvalidInputError, match="serial_chain"):
         fpk.PseudoInverseIK(fpk.build_chain_from_urdf(b"<robot name='r'><link name='a'/></robot>"), num_retries=2)
     with pytest.raises(InvalidInputError, match="retry_configs"):
