@@ -25,10 +25,6 @@ iterations. On the CPU the solve runs in numpy on the compiled Jacobians
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
 from ... import ik as _ik
 from ...errors import InvalidInputError
 from ...torch_backend import torch

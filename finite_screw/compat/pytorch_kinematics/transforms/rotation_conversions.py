@@ -18,8 +18,6 @@ halves the caller's angles in place).
 
 from __future__ import annotations
 
-import math
-
 import torch
 
 from ....errors import InvalidInputError
