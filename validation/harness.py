@@ -558,7 +558,6 @@ def _compare_mode(task, mode, out):
                                            for k, a in adapters.items()))
     names = list(adapters)
     pairs = [(a, b) for i, a in enumerate(names) for b in names[i + 1:]]
-    outputs = {o.name: o for o in OUTPUTS}
     supports = {(s, o.name): bool(o.supported(ad)) for s, ad in adapters.items() for o in OUTPUTS}
     acc = {(a, b, q.name): _Accumulator(n) for a, b in pairs for q in QUANTITIES
            if supports[a, q.output] and supports[b, q.output]}
