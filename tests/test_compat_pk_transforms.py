@@ -347,3 +347,20 @@ def test_transform3d_equals_pytorch_kinematics():
     e = torch.tensor([0.1, 0.2, 0.3], dtype=torch.float64)
     assert torch.allclose(fpk.Transform3d(rot=e, dtype=torch.float64).get_matrix(),
                           pkk.Transform3d(rot=e, dtype=torch.float64).get_matrix(), atol=1e-15)
+
+
+def test_documented_difference_inputs_left_alone():
+    """pytorch-kinematics halves the caller's Euler angles and flips the caller's
+    q2 in place; the drop-in leaves both alone (checked on both)."""
+    rpy = torch.tensor([[0.2, 0.4, 0.6]], dtype=torch.float64)
+    pkk.quaternion_from_euler(rpy)
+    assert torch.equal(rpy, torch.tensor([[0.1, 0.2, 0.3]], dtype=torch.float64))
+    rpy = torch.tensor([[0.2, 0.4, 0.6]], dtype=torch.float64)
+    fpk.quaternion_from_euler(rpy)
+    assert torch.equal(rpy, torch.tensor([[0.2, 0.4, 0.6]], dtype=torch.float64))
+    q1 = t64(quats("uniform", n=3, seed=24))
+    for slerp, changes in ((pkk.quaternion_slerp, True), (fpk.quaternion_slerp, False)):
+        q2 = -q1.clone()
+        before = q2.clone()
+        slerp(q1, q2, 0.5)
+        assert torch.equal(q2, before) is not changes
