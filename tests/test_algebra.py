@@ -1,6 +1,6 @@
 """The Lie algebra side: the screw cross product (Eq. 14, 30-33) against the
 se(3) matrix commutator, and the derivative laws (Eq. 5-6, 25 and their
-generalisation away from the identity, docs/conventions.md, "The adjoint") against finite
+generalisation away from the identity, docs/conventions.md, The adjoint) against finite
 differences of independently built poses."""
 
 from __future__ import annotations
@@ -149,7 +149,7 @@ def test_derivative_of_product_at_a_pose(regime, shape):
     h = 1e-6
     rate = (S(h) - S(-h)) / (2 * h)
     # The chart's curvature, hence the O(h^2) error of the difference, grows
-    # like n2 = 1/cos^2(theta/2) of the pose (docs/conventions.md, "Half-turns and the homogeneous form").
+    # like n2 = 1/cos^2(theta/2) of the pose (docs/conventions.md, Half-turns and the homogeneous form).
     n2 = 1 / np.cos(p.angle / 2) ** 2
     assert np.all(_norm(twist_from_rate(S0, rate) - ref) <= 1e-8 * n2 * _norm(ref))
 
@@ -167,7 +167,7 @@ def test_twist_from_rate_at_identity_is_the_rate():
 
 
 # The pose finite difference sees rounding of about eps |S| / step in the chart
-# (docs/conventions.md, "Half-turns and the homogeneous form"); near pi that is ~100x the rounding elsewhere.
+# (docs/conventions.md, Half-turns and the homogeneous form); near pi that is ~100x the rounding elsewhere.
 FD_TOL = {"uniform": 1e-8, "near_identity": 1e-8, "near_half_turn": 1e-6}
 
 

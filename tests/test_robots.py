@@ -3,7 +3,7 @@
 References: the URDF's structure as ``robot_utils.read_tree`` reads it
 (ElementTree, no finite_screw code), every pose as a plain product of 4x4
 matrices (``reference_fk``), the homogeneous finite screw turned into a
-matrix by the homogeneous form's formula (docs/conventions.md, "Half-turns and the homogeneous form") written out here, and central differences
+matrix by the homogeneous form's formula (docs/conventions.md, Half-turns and the homogeneous form) written out here, and central differences
 of ``forward_kinematics`` for every velocity quantity (``fd_jacobians``:
 WORLD vee(dT T^-1), LOCAL vee(T^-1 dT), LOCAL_WORLD_ALIGNED (dp, vee(dR R^T));
 step and tolerance justified at ``robot_utils.FD_RTOL``).
@@ -131,7 +131,7 @@ def test_fk_is_the_product_of_joint_transforms(name, regime, floating_base):
 
 
 def H_to_matrix(H):
-    """docs/conventions.md, "Half-turns and the homogeneous form": n2 = w^2 + |a|^2/4, R = I + (w [a] + [a]^2/2)/n2,
+    """docs/conventions.md, Half-turns: n2 = w^2 + |a|^2/4, R = I + (w [a] + [a]^2/2)/n2,
     p = (w b - c a + a x b / 2)/n2."""
     w, a, c, b = H[0], H[1:4], H[4], H[5:8]
     n2 = w * w + a @ a / 4

@@ -1,6 +1,6 @@
 """FiniteScrew against independent references: 4x4 products of Rodrigues
 matrices, the paper's Eq. 3 and Eq. 13 written with its own symbols, and
-scipy's matrix exponential. Half-turns (docs/conventions.md, "Half-turns and the homogeneous form") get their own section."""
+scipy's matrix exponential. Half-turns (docs/conventions.md, Half-turns and the homogeneous form) get their own section."""
 
 from __future__ import annotations
 
@@ -77,7 +77,7 @@ def test_from_vector_round_trip(regime, shape):
     S = eq3(p.angle, p.translation, p.axis, p.point)
     a = FiniteScrew.from_vector(S)
     # S itself is rounded: a relative eps of |S| ~ 4/(pi - theta) is a pose
-    # error of eps |S| (docs/conventions.md, "Half-turns and the homogeneous form"); nothing can do better from S alone.
+    # error of eps |S| (docs/conventions.md, Half-turns and the homogeneous form); nothing can do better from S alone.
     err = np.abs(a.as_matrix() - rodrigues(*p)).max(axis=(-1, -2))
     assert np.all(err < POSE_TOL + 16 * EPS * np.linalg.norm(S, axis=-1))
     S_back, mask = a.vector_masked()
@@ -257,7 +257,7 @@ def test_screw_parameters_pure_translation_and_identity():
 @over_regimes
 @over_shapes
 def test_adjoint_is_conjugation(regime, shape):
-    """Ad_S xi = vee(T hat(xi) T^-1) (docs/conventions.md, "The adjoint")."""
+    """Ad_S xi = vee(T hat(xi) T^-1) (docs/conventions.md, The adjoint)."""
     rng = make_rng("adjoint", regime, shape)
     a, p = random_screws(rng, shape, regime)
     xi = rng.normal(size=shape + (6,))
@@ -359,7 +359,7 @@ def test_half_turn_tol_semantics():
 
 @pytest.mark.parametrize("gap", [1e-2, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12, 1e-14, 0.0])
 def test_homogeneous_product_stays_exact_where_eq13_degrades(gap):
-    """docs/conventions.md, "Half-turns and the homogeneous form": composing through plain quasi-vectors (Eq. 13, then
+    """docs/conventions.md, Half-turns: composing through plain quasi-vectors (Eq. 13, then
     back to a pose) loses ``~eps / (pi - theta)`` of accuracy as the product
     approaches a half-turn; the homogeneous ``then`` stays at rounding.
 

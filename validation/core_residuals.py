@@ -270,7 +270,7 @@ def measure(cases: int, seed: int) -> list[dict]:
 
 
 def precision_sweep(seed: int, n: int = 2000) -> list[dict]:
-    """docs/conventions.md, "Half-turns and the homogeneous form": pose error of a product approaching a half-turn, through
+    """docs/conventions.md, Half-turns: pose error of a product approaching a half-turn, through
     the homogeneous ``then`` and through Eq. 13 in plain quasi-vectors."""
     rng = np.random.default_rng(seed + 1)
     out = []
@@ -340,7 +340,7 @@ def _markdown(env: dict, rows: list[dict], sweep: list[dict]) -> str:
         lines.append(f"| {name} | {eq} | {what} | {r['cases']} | {_fmt(r['worst'])} | {by} |")
     lines += [
         "",
-        "## Products approaching a half-turn (docs/conventions.md, "Half-turns and the homogeneous form")",
+        "## Products approaching a half-turn (docs/conventions.md, Half-turns and the homogeneous form)",
         "",
         "Two screws about parallel axes with angles summing to pi - gap; max |ΔT| vs",
         "Rodrigues over 2000 cases each.",
@@ -363,7 +363,7 @@ NOTES = [
     "- Quasi-vector rows skip exact half-turns (`-`); `vector` rows also skip the entries",
     "  `half_turn_mask` flags (within ~2e-8 rad of pi).",
     "- `n2 = 1 + |a|^2/4 = 1/cos^2(θ/2)` and `|S| ~ 4/(pi - θ)` are the conditioning of the",
-    "  quasi-vector chart near a half-turn (docs/conventions.md, "Half-turns and the homogeneous form"): rows divided by `eps n2` or",
+    "  quasi-vector chart near a half-turn (docs/conventions.md, Half-turns and the homogeneous form): rows divided by `eps n2` or",
     "  `eps |S|` are O(1) when the code is as exact as the chart allows. Rounding the rate",
     "  of a unit twist alone moves the twist by `~eps n2` (checked in exact arithmetic).",
     "- Finite-difference rows (Eq. 25, twist_from_rate, rate_from_twist) are bounded by the",

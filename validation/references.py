@@ -203,7 +203,7 @@ def rigidity_error(T: np.ndarray) -> np.ndarray:
 
 
 def cayley(S: np.ndarray) -> np.ndarray:
-    """The 4x4 transform of a quasi-vector by the Cayley map (docs/conventions.md, "To a 4x4 transform"):
+    """The 4x4 transform of a quasi-vector by the Cayley map (docs/conventions.md, To a 4x4 transform):
     ``T = (I - hat(S)/2)^-1 (I + hat(S)/2)``, by a linear solve."""
     X = hat(S) / 2
     eye = np.broadcast_to(np.eye(4), X.shape)
@@ -226,7 +226,7 @@ def quasi_to_matrix(S: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quasi(T: np.ndarray) -> np.ndarray:
-    """The quasi-vector of rigid transforms (docs/conventions.md, "To a 4x4 transform"): ``a = 2 q_v / q_0``
+    """The quasi-vector of rigid transforms (docs/conventions.md, To a 4x4 transform): ``a = 2 q_v / q_0``
     from scipy's unit quaternion of ``R``, ``b = p - a x p / 2``."""
     from scipy.spatial.transform import Rotation
 
