@@ -33,6 +33,7 @@ import numpy as np
 from ..errors import InvalidInputError
 from ..model import BALL, BASIS, FIXED, FLOATING, ONE_DOF, PLANAR, PRISMATIC, REVOLUTE, REFERENCES, Model
 from ..screw import FiniteScrew
+from ..settings import check_output_bytes
 from .second_order import SecondOrderEvaluator, _Path
 
 try:
@@ -506,8 +507,6 @@ class NumbaSecondOrderEvaluator(SecondOrderEvaluator):
         batch = q.shape[:-1]
         Q, V = self._flat(q), self._flat(v)
         self._check_quaternions(plan, Q)
-        from ..settings import check_output_bytes
-
         check_output_bytes("jacobian_time_variation", batch, (6, self.model.nv))
         out = np.empty((len(Q), 6, self.model.nv))
         _jdot_kernel(Q, V, REFERENCES.index(reference), *plan.geometry(), plan.col_v, plan.col_tw, plan.last,
@@ -530,8 +529,6 @@ class NumbaSecondOrderEvaluator(SecondOrderEvaluator):
         (q,) = self.check(reference, q=q)
         batch = q.shape[:-1]
         nv = self.model.nv
-        from ..settings import check_output_bytes
-
         check_output_bytes("kinematic_hessian", batch, (6, nv, nv))
         Q = self._flat(q)
         self._check_quaternions(plan, Q)

@@ -39,9 +39,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._vec import cross3
-from ..model import BASIS, ONE_DOF, Model
+from .._vec import as_float_array, cross3
+from ..errors import InvalidInputError
+from ..model import BASIS, ONE_DOF, Model, check_reference
 from ..screw import FiniteScrew, _normalize, _product
+from ..settings import in_chunks
 from .numpy import chain
 
 __all__ = [
@@ -256,10 +258,6 @@ class SecondOrderEvaluator:
     def check(self, reference, **arrays) -> list[np.ndarray]:
         """Each array as float64 with its trailing width (q: nq, v and a: nv), finite,
         broadcast to one batch shape; InvalidInputError naming the argument."""
-        from .._vec import as_float_array
-        from ..errors import InvalidInputError
-        from ..model import check_reference
-
         check_reference(reference)
         widths = {"q": self.model.nq, "v": self.model.nv, "a": self.model.nv}
         out = {name: as_float_array(x, name, (widths[name],)) for name, x in arrays.items()}
@@ -272,8 +270,6 @@ class SecondOrderEvaluator:
 
     def _run(self, fn, arrays, inner, what):
         """``fn(*arrays)`` a chunk of configurations at a time (the memory limit of settings)."""
-        from ..settings import in_chunks
-
         widths = [x.shape[-1] for x in arrays]
         X = np.concatenate(arrays, axis=-1) if len(arrays) > 1 else np.ascontiguousarray(arrays[0])
         splits = np.cumsum(widths)[:-1]

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from ..errors import InvalidInputError
-from ..model import BASIS, BALL, FIXED, FLOATING, ONE_DOF, PLANAR, REVOLUTE, Model, check_reference
+from ..model import BASIS, BALL, FIXED, FLOATING, ONE_DOF, REVOLUTE, Model, check_reference
 from ..screw import FiniteScrew
 from .second_order import _Path
 
