@@ -42,17 +42,17 @@ from robot_utils import (ALL_ROBOTS, FD_RTOL, fd_jacobians, neutral_q, random_tr
 AVAILABLE = numba_available()
 if AVAILABLE:
     from finite_screw.evaluators import numba as kernels
-    from finite_screw.evaluators.numba import LANES, PARALLEL_MIN_BATCH, SINCOS_LIMIT
+    from finite_screw.evaluators.numba import BLOCK_MIN_BATCH, LANES, SINCOS_LIMIT
 else:  # pragma: no cover - depends on the install; the numba tests skip
-    kernels, LANES, PARALLEL_MIN_BATCH, SINCOS_LIMIT = None, 32, 64, 1e5
+    kernels, BLOCK_MIN_BATCH, LANES, SINCOS_LIMIT = None, 8, 32, 1e5
 
 needs_numba = pytest.mark.skipif(not AVAILABLE, reason="numba is not installed ('finite-screw[fast]')")
 
 #: Agreement of the kernels with the numpy path (the issue's bound).
 TOL = 1e-13
 REFERENCES = ("world", "local", "local_world_aligned")
-#: More than PARALLEL_MIN_BATCH and not a multiple of LANES: the threaded path with a short last block.
-BIG = 2 * PARALLEL_MIN_BATCH + 3
+#: Several lane blocks, not a multiple of LANES: a short last block.
+BIG = 4 * LANES + 3
 
 
 # --------------------------------------------------------------------------
@@ -219,11 +219,11 @@ def test_batch_shapes(shape):
 
 
 @needs_numba
-@pytest.mark.parametrize("B", [1, 2, 7, 8, LANES - 1, LANES, LANES + 1, PARALLEL_MIN_BATCH - 1,
-                               PARALLEL_MIN_BATCH, LANES * 3 + 1, 300])
+@pytest.mark.parametrize("B", [1, 2, BLOCK_MIN_BATCH - 1, BLOCK_MIN_BATCH, LANES - 1, LANES, LANES + 1,
+                               LANES * 3 + 1, 300])
 def test_every_batch_size_and_block_boundary(B):
-    """Serial and threaded branches, full and short blocks, and the lean path
-    of single configurations, all against the numpy path."""
+    """One configuration at a time and in lane blocks, full and short blocks,
+    and the lean path of single configurations, all against the numpy path."""
     robot, tree, _, _ = load("panda")
     Q = configurations(robot, tree, B, "uniform", seed=B)
     T_ref = numpy_fk(robot, Q)
@@ -232,29 +232,6 @@ def test_every_batch_size_and_block_boundary(B):
         assert np.abs(robot.forward_kinematics(Q[n], backend="numba") - T_ref[n]).max() <= TOL
     J = robot.jacobian(Q, "panda_hand", "local", backend="numba")
     assert np.abs(J - robot.jacobian(Q, "panda_hand", "local", backend="numpy")).max() <= TOL
-
-
-@needs_numba
-def test_thread_count_does_not_change_results():
-    """``threads=True`` (numba's threads, chunks and short last blocks) at
-    every thread count computes what the numpy path computes."""
-    import numba
-
-    from finite_screw.evaluators.numba import NumbaEvaluator
-
-    robot, tree, _, _ = load("pr2")
-    ev = NumbaEvaluator(robot.model, threads=True)
-    Q = configurations(robot, tree, 300, "uniform")
-    T_ref, before = numpy_fk(robot, Q), numba.get_num_threads()
-    frame = robot.frame_names[-1]
-    J_ref = robot.jacobian(Q, frame, "local", backend="numpy")
-    try:
-        for threads in sorted({1, before}):
-            numba.set_num_threads(threads)
-            assert np.abs(ev.forward_kinematics(Q) - T_ref).max() <= TOL
-            assert np.abs(ev.jacobian(Q, frame, "local") - J_ref).max() <= TOL
-    finally:
-        numba.set_num_threads(before)
 
 
 @needs_numba
@@ -292,8 +269,8 @@ def test_sincos_against_libm():
 
 
 @needs_numba
-@pytest.mark.parametrize("variant", [dict(blocks=False), dict(sincos="libm"), dict(stream=False), dict(stream="always"),
-                                     dict(entry=False), dict(threads=True)], ids=str)
+@pytest.mark.parametrize("variant", [dict(blocks=False), dict(sincos="libm"), dict(stream=False), dict(stream="always")],
+                         ids=str)
 @pytest.mark.parametrize("case", ("panda", "a1:floating", "tree_all_types"))
 def test_benchmark_variants_agree_with_numpy_path(case, variant):
     """The plain variants the core bench times beside the default (one
@@ -448,7 +425,8 @@ def test_bad_frame_or_reference_on_fast_path():
 
 
 @needs_numba
-@pytest.mark.parametrize("layout", ["fortran", "strided", "float32", "int", "list", "strided_one"])
+@pytest.mark.parametrize("layout", ["fortran", "strided", "float32", "int", "list", "strided_one", "read_only",
+                                    "read_only_one", "broadcast"])
 def test_any_array_layout_and_dtype(layout):
     robot, tree, _, _ = load("pr2")
     Q = configurations(robot, tree, 70, "uniform")
@@ -464,10 +442,15 @@ def test_any_array_layout_and_dtype(layout):
         q = np.round(Q).astype(int)
     elif layout == "list":
         q = Q[:3].tolist()
-    else:  # one configuration, a strided view (the lean path must honour strides)
+    elif layout == "strided_one":  # one configuration, a strided view (the lean path must honour strides)
         wide = np.zeros(2 * robot.nq)
         wide[::2] = Q[0]
         q = wide[::2]
+    elif layout in ("read_only", "read_only_one"):  # e.g. robot.neutral; the lean paths too
+        q = Q[:5].copy() if layout == "read_only" else Q[0].copy()
+        q.setflags(write=False)
+    else:  # a read-only view with stride 0
+        q = np.broadcast_to(Q[0], (70, robot.nq))
     expected = numpy_fk(robot, np.asarray(q, dtype=np.float64))
     assert np.abs(robot.forward_kinematics(q, backend="numba") - expected).max() <= TOL
     J = robot.jacobian(q, "r_gripper_palm_link", "world", backend="numba")
@@ -642,14 +625,13 @@ def test_which_results_stream(monkeypatch):
 
     robot = _fresh_panda()
     seen = []
-    for name in ("_fk_serial", "_fk_parallel"):
-        kernel = getattr(kernels, name)
+    kernel = kernels._fk_serial
 
-        def spy(Q, m, out, mode, kernel=kernel):
-            seen.append(mode & kernels._STREAM)
-            return kernel(Q, m, out, mode)
+    def spy(Q, m, out, mode):
+        seen.append(mode & kernels._STREAM)
+        return kernel(Q, m, out, mode)
 
-        monkeypatch.setattr(kernels, name, spy)
+    monkeypatch.setattr(kernels, "_fk_serial", spy)
     per = len(robot.frame_names) * 128
     for ev, stream in ((robot.evaluator("numba"), True), (NumbaEvaluator(robot.model, stream=False), False)):
         for nbytes, use_out, expected in [(2**20, False, 0), (kernels.STREAM_MIN_BYTES, False, 1),
@@ -804,7 +786,7 @@ def test_bench_writes_its_reports(tmp_path, monkeypatch):
         monkeypatch.setattr(bench, name, value)
     monkeypatch.setattr(bench, "COMPLICATIONS", (("lane blocks", {}, {"blocks": False}, "fk", 64, False),
                                                  ("streaming stores", {}, {"stream": False}, "fk", 64, True),
-                                                 ("threads", {"threads": True}, {}, "jacobian", 70, False)))
+                                                 ("lane blocks", {}, {"blocks": False}, "jacobian", 70, False)))
     args = type("Args", (), {"robots": "ur5", "batch": "1,3", "quantities": "fk,jacobian", "core_repeats": 2,
                              "out": str(tmp_path)})()
     assert bench.main(args) == 0

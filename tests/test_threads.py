@@ -5,8 +5,8 @@ Its batch kernels release the GIL, so threads really run them side by side
 nothing they write is shared (each call allocates its scratch, the packed
 model arrays are never written). Threads here call FK and Jacobians on one
 robot (whose plan caches they fill concurrently, from a fresh robot) and on
-different robots, at every path (one configuration, serial small batches,
-lane blocks, the threaded kernels, frame subsets, ``out=``), and every result
+different robots, at every path (one configuration, small batches one
+configuration at a time, lane blocks, frame subsets, ``out=``), and every result
 must equal the numpy reference computed beforehand, to the 1e-13 of
 tests/test_kernels.py.
 """

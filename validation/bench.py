@@ -8,11 +8,12 @@ pytorch-kinematics, and each kernel complication against its plain variant.
 Writes ``benchmark.md`` and ``benchmark.json`` into ``--out``, each atomically.
 
 Every number is a *pair*: ours and the other system timed in alternating
-repeats (at least ``--core-repeats``, 20 by default), each timed block (at
-least ``BLOCK_S``) after one untimed call of the same system, so that both
-see the same machine state and neither pays for the caches the other just
-evicted. A row reports both medians (time per configuration) and the median
-of the per-repeat ratios. On a shared machine absolute times drift; the
+repeats (at least ``--core-repeats``, 20 by default), so that both see the
+same machine state. In a repeat each system runs one untimed call (neither
+pays for the caches the other just evicted), then ``SUB_BLOCKS`` timed blocks
+of at least ``BLOCK_S``, of which the fastest counts (an interrupted block is
+only ever slower). A row reports both medians (time per configuration) and
+the median of the per-repeat ratios. On a shared machine absolute times drift; the
 ratios are what the targets check.
 
 Sections (float64, CPU, the same seeded configurations for every system;
@@ -40,9 +41,8 @@ robots load with ``mimic=False`` so that all systems evaluate the same joints):
    it earns >= 15% (``EARNS``) at the batch sizes it targets against the
    plain variant built from the same source with it off
    (``finite_screw.evaluators.numba.NumbaEvaluator(model, blocks=False |
-   sincos="libm" | stream=False | stream="always" | entry=False)``; numba's
-   threads, off by default, are timed the same way: ``threads=True``
-   against the default). The gain is the median of without / with.
+   sincos="libm" | stream=False | stream="always")``). The gain is the
+   median of without / with.
 
 Only public names are used: ``Robot``, ``Robot.evaluator``,
 ``NumbaEvaluator``'s variants, the drop-in's and pytorch-kinematics' APIs, and
@@ -78,8 +78,12 @@ QUANTITIES = ("fk", "jacobian")
 SEED = 0
 #: Pinocchio's loops at large batches time this many configurations.
 LOOP_CAP = 2000
-#: Each timed block lasts at least this long.
-BLOCK_S = 2e-3
+#: Each timed block lasts at least this long ...
+BLOCK_S = 3e-4
+#: ... and a repeat keeps the fastest of this many blocks: a block the
+#: scheduler interrupted is slower, never faster, and short blocks on a
+#: loaded machine are often interrupted.
+SUB_BLOCKS = 5
 #: Repeats per pair, at least (the issue's rule) ...
 MIN_REPEATS = 20
 #: ... and more while a pair has run for less than this.
@@ -116,10 +120,13 @@ def pair(a, n_a: int, b, n_b: int, repeats: int = MIN_REPEATS) -> dict:
     while len(per_a) < repeats or (time.perf_counter() - started < PAIR_S and len(per_a) < MAX_REPEATS):
         for fn, inner, n, sink in ((a, calls[0], n_a, per_a), (b, calls[1], n_b, per_b)):
             fn()  # back to this system's warm state
-            t0 = time.perf_counter()
-            for _ in range(inner):
-                fn()
-            sink.append((time.perf_counter() - t0) / inner / n)
+            best = float("inf")
+            for _ in range(SUB_BLOCKS):
+                t0 = time.perf_counter()
+                for _ in range(inner):
+                    fn()
+                best = min(best, time.perf_counter() - t0)
+            sink.append(best / inner / n)
     return {"a_s": statistics.median(per_a), "b_s": statistics.median(per_b), "repeats": len(per_a),
             "ratio": statistics.median(pb / pa for pa, pb in zip(per_a, per_b))}
 
@@ -250,16 +257,11 @@ COMPLICATIONS = (
     ("lane blocks (LANES=32)", {}, {"blocks": False}, "jacobian", LARGE, False),
     ("polynomial sin/cos (_sincos)", {}, {"sincos": "libm"}, "fk", LARGE, False),
     ("polynomial sin/cos (_sincos)", {}, {"sincos": "libm"}, "jacobian", LARGE, False),
-    ("polynomial sin/cos (_sincos)", {}, {"sincos": "libm"}, "fk", "(nq,)", False),
+    ("polynomial sin/cos (_sincos; one configuration: not what it is for)", {}, {"sincos": "libm"}, "fk",
+     "(nq,)", False),
     ("streaming stores", {}, {"stream": False}, "fk", LARGE, False),
     ("streaming stores", {}, {"stream": False}, "fk", 100_000, True),
     ("no streaming into fresh pages (FRESH_PAGES_BYTES)", {}, {"stream": "always"}, "fk", 100_000, False),
-    ("calls without numba's type dispatch (entry points)", {}, {"entry": False}, "fk", "(nq,)", False),
-    ("calls without numba's type dispatch (entry points)", {}, {"entry": False}, "jacobian", "(nq,)", False),
-    ("calls without numba's type dispatch (entry points)", {}, {"entry": False}, "fk", 2, False),
-    ("numba threads (threads=True, off by default)", {"threads": True}, {}, "fk", 1000, False),
-    ("numba threads (threads=True, off by default)", {"threads": True}, {}, "fk", LARGE, False),
-    ("numba threads (threads=True, off by default)", {"threads": True}, {}, "jacobian", LARGE, False),
 )
 
 
@@ -485,8 +487,9 @@ def markdown(report: dict) -> str:
              f"float64, CPU, seed {env['seed']}, runtime {env['runtime_s']} s.", "",
              "Threads: " + ", ".join(f"{k}={v}" for k, v in env["threads"].items()) + ".", "",
              "Versions: " + ", ".join(f"{k} {v}" for k, v in env["versions"].items()) + ".", "",
-             "Every row is a pair timed in alternating repeats (each timed block after one untimed call "
-             f"of the same system; at least {report['min_repeats']} repeats): the medians of time per "
+             "Every row is a pair timed in alternating repeats (in each, one untimed call of the system, "
+             f"then the fastest of {SUB_BLOCKS} timed blocks of >= {BLOCK_S * 1e3:g} ms; at least "
+             f"{report['min_repeats']} repeats): the medians of time per "
              "configuration, and the median of the per-repeat ratios (b / a: > 1 when a is faster; for "
              "the write floor, ours / floor). On a shared machine, compare ratios, not times.", ""]
     for section, title in _SECTIONS.items():

@@ -51,30 +51,25 @@ paying off, and the switch that turns it off for that row:
   own arrays above ``FRESH_PAGES_BYTES`` (``stream="always"``). This, and
   only this, reaches below numba's public API: an ``intrinsic`` built with
   ``numba.core.cgutils`` and llvmlite;
-- **calls without numba's type dispatch** (``entry=False``): the evaluator
-  checks the types itself and calls the compiled entry point of each
-  one-signature kernel (``_entry``, a dispatcher internal, with the
-  dispatcher as its fallback). It pays at one configuration and small
-  batches, where the dispatch is a large part of a call.
-
-What went, because it did not earn its place (the measured gains are in
-results/benchmark.md of the run that removed it): a scratch buffer shared
+What went, because the same bench (alternating repeats, panda, on the
+shared development machine) showed no 15% gain: calling the compiled entry
+points past numba's type dispatch (a dispatcher internal; 1.11x at one
+configuration's FK, 0.95x its Jacobian, 1.07x at B = 2), numba's threads
+(``prange``; 0.01x-0.09x at B = 1e3 and 1e4 on a loaded machine, where one
+descheduled thread stalls the whole call) and a scratch buffer shared
 between calls (unsafe without the GIL; one allocation per call instead).
 
 Calls. One configuration ``(nq,)`` and small ``(B, nq)`` batches take lean
-paths (a few checks, one allocation, one kernel call). Every batch runs on
-the calling thread by default; ``NumbaEvaluator(model, threads=True)`` splits
-batches of ``PARALLEL_MIN_BATCH`` or more over numba's threads (it pays on
-idle cores only: on a loaded machine one descheduled thread stalls the whole
-call; the core bench times it beside the serial default).
+paths (a few checks, one allocation, one kernel call). Every call runs on
+the calling thread: to use several cores, call from several threads (the
+batch kernels release the GIL), e.g. one chunk of ``q`` each.
 
 Threads. Nothing is shared and mutable: every call allocates its own scratch,
 the packed model arrays are never written, and an evaluator's plan caches
 only grow (a plan is a pure function of its key). The batch kernels release
 the GIL (``nogil``), so threads calling one robot, or several, run them side
 by side (the one-configuration kernels keep it: they are too short for it to
-pay); the parallel kernels keep it, so that two of them never launch
-numba's thread pool at once (its ``workqueue`` layer is not thread-safe).
+pay).
 
 Layout. A model is packed, per plan, into one float64 array of ``_NP``
 columns: a header row ``(N, L, reference, polynomial sin/cos, blocks)``, the
@@ -99,7 +94,7 @@ import math
 
 import numba
 import numpy as np
-from numba import float64, int64, prange
+from numba import float64, int64
 from numba.extending import intrinsic
 
 from .._vec import as_float_array
@@ -108,12 +103,9 @@ from ..model import BALL, FIXED, FLOATING, PLANAR, PRISMATIC, REFERENCES, REVOLU
 from ..screw import FiniteScrew
 from ..settings import _SMALL_BYTES, check_out, check_output_bytes
 
-__all__ = ["NumbaEvaluator", "LANES", "BLOCK_MIN_BATCH", "PARALLEL_MIN_BATCH", "STREAM_MIN_BYTES",
-           "FRESH_PAGES_BYTES", "SINCOS_LIMIT"]
+__all__ = ["NumbaEvaluator", "LANES", "BLOCK_MIN_BATCH", "STREAM_MIN_BYTES", "FRESH_PAGES_BYTES",
+           "SINCOS_LIMIT"]
 
-#: With ``threads=True``, batches at least this large run on all numba threads
-#: (a parallel launch costs several microseconds).
-PARALLEL_MIN_BATCH = 64
 #: Configurations evaluated together in one SIMD block.
 LANES = 32
 #: Batches at least this large go through the tree in lane blocks; smaller
@@ -131,8 +123,6 @@ FRESH_PAGES_BYTES = 32 * 2**20
 #: ``_sincos`` is used for |x| below this; libm beyond (its reduction would lose digits).
 SINCOS_LIMIT = 1e5
 
-# Configurations per parallel work item (each allocates its own scratch).
-_CHUNK = 256
 # Columns of a packed row: P's, and the plan's.
 _MULT, _OFFSET, _XI, _M, _K, _KINV = 0, 1, 2, 8, 20, 28
 _NP = 36
@@ -165,15 +155,13 @@ def _jit_block(fn):
     return numba.njit(cache=True, fastmath=_FASTMATH, error_model="numpy", nogil=True)(fn)
 
 
-def _kernel(signature, parallel=False, nogil=True):
+def _kernel(signature, nogil=True):
     """An entry point for exactly one signature (compiled once, cached on disk).
-    Batch kernels release the GIL, except the parallel ones (module
-    docstring); the one-configuration kernels keep it (``nogil=False``):
-    they take well under a microsecond, of which releasing and taking the
-    GIL back would be a noticeable share."""
+    Batch kernels release the GIL (module docstring); the one-configuration
+    kernels keep it (``nogil=False``): they take well under a microsecond,
+    of which releasing and taking the GIL back would be a noticeable share."""
     def wrap(fn):
-        return numba.njit(signature, cache=True, fastmath=_FASTMATH, error_model="numpy",
-                          parallel=parallel, nogil=nogil and not parallel)(fn)
+        return numba.njit(signature, cache=True, fastmath=_FASTMATH, error_model="numpy", nogil=nogil)(fn)
     return wrap
 
 
@@ -886,30 +874,10 @@ def _fk_serial(Q, m, out, mode):
     return _fk_range(Q, 0, Q.shape[0], m, out, mode)
 
 
-@_kernel(int64(_Q, _MODEL, _OUT_FK, int64), parallel=True)
-def _fk_parallel(Q, m, out, mode):
-    """``_fk_serial`` in chunks of ``_CHUNK`` over numba's threads."""
-    B = Q.shape[0]
-    status = 0
-    for c in prange((B + _CHUNK - 1) // _CHUNK):
-        status += _fk_range(Q, c * _CHUNK, min(B, (c + 1) * _CHUNK), m, out, mode)
-    return status
-
-
 @_kernel(int64(_Q, _MODEL, _OUT_J, int64))
 def _jacobian_serial(Q, m, out, mode):
     """``Q (B, nq)`` -> ``out (B, 6, nv)`` on the calling thread; a status code."""
     return _jacobian_range(Q, 0, Q.shape[0], m, out, mode)
-
-
-@_kernel(int64(_Q, _MODEL, _OUT_J, int64), parallel=True)
-def _jacobian_parallel(Q, m, out, mode):
-    """``_jacobian_serial`` in chunks of ``_CHUNK`` over numba's threads."""
-    B = Q.shape[0]
-    status = 0
-    for c in prange((B + _CHUNK - 1) // _CHUNK):
-        status += _jacobian_range(Q, c * _CHUNK, min(B, (c + 1) * _CHUNK), m, out, mode)
-    return status
 
 
 # ---------------------------------------------------------------------- packing a Model
@@ -966,16 +934,16 @@ def pack(P: np.ndarray, plan: np.ndarray, reference: int = 0, poly: bool = True)
 # ---------------------------------------------------------------------- the bound evaluator
 
 
-def _entry(kernel):
-    """The compiled function behind a one-signature dispatcher: called
-    without numba's type dispatch (the callers guarantee the types). The one
-    use of a numba internal, kept because the core bench's row for it earns
-    it at one configuration (module docstring); the dispatcher itself if
-    that internal moves."""
+def _call(kernel, q, *args):
+    """``kernel(q, *args)``; a read-only ``q`` (a broadcast view, a model's
+    read-only array) is copied first: the kernels are compiled for writeable
+    arrays only (one signature each), and a copy costs nothing on the common path."""
     try:
-        return kernel.overloads[kernel.signatures[0]].entry_point
-    except (AttributeError, IndexError, KeyError):  # pragma: no cover - another numba
-        return kernel
+        return kernel(q, *args)
+    except TypeError:
+        if q.flags.writeable:
+            raise
+        return kernel(q.copy(), *args)
 
 
 class NumbaEvaluator:
@@ -984,43 +952,33 @@ class NumbaEvaluator:
     ``forward_kinematics(q, frames, out)``, ``jacobian(q, frame, reference,
     out)``, ``jacobian_and_pose(q, frame, reference)``.
 
-    ``threads=True`` splits batches of ``PARALLEL_MIN_BATCH`` or more over
-    numba's threads (``numba.set_num_threads``); the default runs every call
-    on the calling thread, with the GIL released, so that a caller's own
-    threads run side by side (module docstring).
-
-    The other keyword arguments turn one complication off each, for the core
-    benchmark's A/B rows (module docstring): ``blocks=False`` (one
-    configuration at a time), ``sincos="libm"``, ``stream=False`` (ordinary
-    stores), ``stream="always"`` (streaming stores also into fresh pages),
-    ``entry=False`` (calls through numba's dispatcher). Users keep the defaults.
+    Every call runs on the calling thread; threads may share one evaluator
+    (module docstring). The keyword arguments turn one complication off each,
+    for the core benchmark's A/B rows (module docstring): ``blocks=False``
+    (one configuration at a time), ``sincos="libm"``, ``stream=False``
+    (ordinary stores), ``stream="always"`` (streaming stores also into fresh
+    pages). Users keep the defaults.
     """
 
     name = "numba"
 
-    def __init__(self, model: Model, *, threads: bool = False, blocks: bool = True, sincos: str = "poly",
-                 stream=True, entry: bool = True):
+    def __init__(self, model: Model, *, blocks: bool = True, sincos: str = "poly", stream=True):
         if sincos not in ("poly", "libm"):
             raise InvalidInputError(f"sincos: expected 'poly' or 'libm', got {sincos!r}")
         if stream not in (True, False, "always"):
             raise InvalidInputError(f"stream: expected True, False or 'always', got {stream!r}")
         self.model = model
         self.nq, self.nv = model.nq, model.nv
-        self.threads, self.blocks, self.stream, self.poly = bool(threads), bool(blocks), stream, sincos == "poly"
-        call = _entry if entry else (lambda kernel: kernel)
-        self._k = {name: call(kernel) for name, kernel in (
-            ("fk_one", _fk_one), ("jacobian_one", _jacobian_one), ("fk_serial", _fk_serial),
-            ("jacobian_serial", _jacobian_serial))}
+        self.blocks, self.stream, self.poly = bool(blocks), stream, sincos == "poly"
         self.P = pack_parameters(model)
         F = len(model.frame_names)
         self._all = pack(self.P, make_plan(model, model.frame_node, slots=True), poly=self.poly)
         self._shape_all = (F, 4, 4)
         self._frame_plans: dict = {}  # frames -> (packed, K, index); only grows
         self._jacobian_plans: dict = {}  # (frame, reference) -> packed; only grows
-        # The largest batch the lean paths take: serial, and small enough for no memory check.
-        self._lean_fk = min(PARALLEL_MIN_BATCH if self.threads else 2**62, _SMALL_BYTES // (F * 128 or 1))
-        self._lean_jacobian = min(PARALLEL_MIN_BATCH if self.threads else 2**62,
-                                  _SMALL_BYTES // (6 * 8 * self.nv or 1))
+        # The largest batch the lean paths take: small enough for no memory check.
+        self._lean_fk = _SMALL_BYTES // (F * 128 or 1)
+        self._lean_jacobian = _SMALL_BYTES // (6 * 8 * self.nv or 1)
         self.forward_kinematics = self._lean_forward_kinematics()
         self.jacobian = self._lean_jacobian_call()
 
@@ -1034,7 +992,7 @@ class NumbaEvaluator:
         frames: one configuration ``(nq,)``, or a small ``(B, nq)`` batch:
         a few checks, one allocation, one call, every name a closure variable
         (faster than attributes)."""
-        one, serial, m, raise_ = self._k["fk_one"], self._k["fk_serial"], self._all, self._raise
+        one, serial, m, raise_ = _fk_one, _fk_serial, self._all, self._raise
         nq, shape_q, shape_out = self.nq, (self.nq,), self._shape_all
         ndarray, float64_, empty, lean, mode = np.ndarray, _FLOAT64, np.empty, self._lean_fk, self._mode
         general = self._forward_kinematics
@@ -1044,12 +1002,20 @@ class NumbaEvaluator:
                 shape = q.shape
                 if shape == shape_q:
                     out = empty(shape_out)
-                    if one(q, m, out):
+                    try:
+                        status = one(q, m, out)
+                    except TypeError:  # a read-only q: see _call
+                        status = _call(one, q, m, out)
+                    if status:
                         raise_(q)
                     return out
                 if len(shape) == 2 and shape[1] == nq and shape[0] <= lean:
                     out = empty((shape[0],) + shape_out)
-                    if serial(q, m, out, mode(shape[0])):
+                    try:
+                        status = serial(q, m, out, mode(shape[0]))
+                    except TypeError:  # a read-only q: see _call
+                        status = _call(serial, q, m, out, mode(shape[0]))
+                    if status:
                         raise_(q)
                     return out
             return general(q, frames, out)
@@ -1057,8 +1023,7 @@ class NumbaEvaluator:
         return forward_kinematics
 
     def _forward_kinematics(self, q, frames, out=None) -> np.ndarray:
-        """FK of any batch (``threads``: the parallel kernel from
-        ``PARALLEL_MIN_BATCH`` up); a frame subset through its own plan."""
+        """FK of any batch; a frame subset through its own plan."""
         if frames is None:
             m, K, index = self._all, self._shape_all[0], None
         else:
@@ -1077,8 +1042,7 @@ class NumbaEvaluator:
         stream = (self.stream is not False and result.nbytes >= STREAM_MIN_BYTES
                   and (direct or result.nbytes < FRESH_PAGES_BYTES or self.stream == "always"))
         mode = (_STREAM if stream else 0) | self._mode(B)
-        kernel = _fk_parallel if self.threads and B >= PARALLEL_MIN_BATCH else self._k["fk_serial"]
-        if kernel(Q, m, result, mode):
+        if _call(_fk_serial, Q, m, result, mode):
             self._raise(q)
         if direct:
             return out
@@ -1125,8 +1089,8 @@ class NumbaEvaluator:
 
     def _lean_jacobian_call(self):
         """``jacobian`` with the lean paths of ``forward_kinematics``."""
-        one, serial, plans, plan_of, raise_ = (self._k["jacobian_one"], self._k["jacobian_serial"],
-                                               self._jacobian_plans, self._jacobian_plan, self._raise)
+        one, serial, plans, plan_of, raise_ = (_jacobian_one, _jacobian_serial, self._jacobian_plans,
+                                               self._jacobian_plan, self._raise)
         nq, shape_q, shape_out = self.nq, (self.nq,), (6, self.nv)
         ndarray, float64_, empty, lean, mode = np.ndarray, _FLOAT64, np.empty, self._lean_jacobian, self._mode
         general = self._jacobian
@@ -1140,12 +1104,20 @@ class NumbaEvaluator:
                 shape = q.shape
                 if shape == shape_q:
                     out = empty(shape_out)
-                    if one(q, m, out):
+                    try:
+                        status = one(q, m, out)
+                    except TypeError:  # a read-only q: see _call
+                        status = _call(one, q, m, out)
+                    if status:
                         raise_(q)
                     return out
                 if len(shape) == 2 and shape[1] == nq and shape[0] <= lean:
                     out = empty((shape[0],) + shape_out)
-                    if serial(q, m, out, mode(shape[0])):
+                    try:
+                        status = serial(q, m, out, mode(shape[0]))
+                    except TypeError:  # a read-only q: see _call
+                        status = _call(serial, q, m, out, mode(shape[0]))
+                    if status:
                         raise_(q)
                     return out
             return general(q, m, out)
@@ -1163,8 +1135,7 @@ class NumbaEvaluator:
         Q = q.reshape(math.prod(batch), self.nq)
         B = Q.shape[0]
         result = np.empty((B, 6, self.nv)) if out is None else out.reshape((B, 6, self.nv))
-        kernel = _jacobian_parallel if self.threads and B >= PARALLEL_MIN_BATCH else self._k["jacobian_serial"]
-        if kernel(Q, m, result, self._mode(B)):
+        if _call(_jacobian_serial, Q, m, result, self._mode(B)):
             self._raise(q)
         return result.reshape(batch + (6, self.nv)) if out is None else out
 
