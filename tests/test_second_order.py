@@ -550,3 +550,31 @@ def test_a_robot_without_velocities(backend):
     assert robot.kinematic_hessian(z, "b", "local", backend=backend).shape == (3, 6, 0, 0)
     np.testing.assert_array_equal(robot.frame_acceleration(z, z, z, "b", classical=True, backend=backend),
                                   np.zeros((3, 6)))
+
+
+@pytest.mark.parametrize("peer_name", ["mujoco", "drake"])
+def test_against_mujoco_jacdot_and_drake_bias(peer_name):
+    """MuJoCo's mj_jacDot and Drake's bias acceleration J-dot v, at frame origins in world
+    axes: our local_world_aligned J-dot (followers independent, 1-DoF robots)."""
+    pytest.importorskip("mujoco" if peer_name == "mujoco" else "pydrake")
+    from finite_screw.validation.second_order import DrakeBiasAcceleration, MujocoJacobianDot
+    from finite_screw.validation.sampling import sample
+
+    robot = robots.load("pr2", mimic=False)
+    Q = sample(list(robot.joint_types), robot.lower, robot.upper, 6, seed=4).Q
+    V = np.random.default_rng(13).normal(size=(len(Q), robot.nv))
+    frames = frames_of(robot, 2)
+    if peer_name == "mujoco":
+        peer = MujocoJacobianDot(robots.urdf_path("pr2"), robot)
+        for f in frames:
+            mine = robot.jacobian_time_variation(Q, V, f, "local_world_aligned")
+            for n in range(len(Q)):
+                theirs = peer.jacobian_dot(Q[n], V[n], f)
+                assert theirs is not None
+                assert np.max(np.abs(mine[n] - theirs)) <= 1e-10, (f, n)
+    else:
+        peer = DrakeBiasAcceleration(robots.urdf_path("pr2"), robot)
+        for f in frames:
+            mine = robot.jacobian_time_variation(Q, V, f, "local_world_aligned") @ V[..., None]
+            for n in range(len(Q)):
+                assert np.max(np.abs(mine[n, :, 0] - peer.bias(Q[n], V[n], f))) <= 1e-10, (f, n)

@@ -33,6 +33,9 @@ Peers, per mode:
 - ``mujoco`` (followers independent, 1-DoF robots, ``--mujoco-configs``
   configurations): ``mj_jacDot`` at the frame origin against our
   ``local_world_aligned`` J-dot.
+- ``drake`` (the same robots and configurations): ``CalcBiasSpatialAcceleration``
+  (``J-dot v`` of the frame origin, world) against our ``local_world_aligned``
+  ``J-dot @ v``.
 
 The small translation layer (``PinocchioSecondOrder``) maps joints by name,
 continuous joints to ``(cos, sin)``, planar joints to ``(x, y, cos, sin)``; a
@@ -215,6 +218,51 @@ class MujocoJacobianDot:
         return np.concatenate([jacp, jacr])[:, self.dof]
 
 
+class DrakeBiasAcceleration:
+    """Drake's bias acceleration ``J-dot v`` of a frame origin (``CalcBiasSpatialAcceleration``,
+    measured and expressed in the world): our ``local_world_aligned`` ``J-dot @ v``.
+
+    Built on the harness's Drake adapter (its URDF preparation, welded root,
+    ``drake_q``); 1-DoF robots, followers independent, velocities mapped by
+    joint name (``velocity_start``).
+    """
+
+    def __init__(self, urdf_path, robot):
+        from .adapters.drake_peer import DrakeAdapter
+
+        if any(t not in ("revolute", "continuous", "prismatic") for t in robot.joint_types) or robot.mimic:
+            raise ValueError("drake bias peer: 1-DoF joints only, followers independent")
+        self.adapter = DrakeAdapter(urdf_path, mimic=False, joint_names=list(robot.joint_names))
+        plant = self.adapter.plant
+        self.vstart = np.array([plant.GetJointByName(j.name).velocity_start() for j in robot.joints], dtype=int)
+        self.kV = self.adapter._tree.JacobianWrtVariable.kV
+
+    def bias(self, q, v, frame) -> np.ndarray:
+        """``(6,)`` rows (linear; angular)."""
+        plant, ctx = self.adapter.plant, self.adapter.context
+        plant.SetPositions(ctx, self.adapter.drake_q(q))
+        vd = np.zeros(plant.num_velocities())
+        vd[self.vstart] = v
+        plant.SetVelocities(ctx, vd)
+        A = plant.CalcBiasSpatialAcceleration(ctx, self.kV, plant.GetBodyByName(frame).body_frame(), np.zeros(3),
+                                              plant.world_frame(), plant.world_frame())
+        return np.concatenate([A.translational(), A.rotational()])
+
+
+def compare_drake(robot, peer: DrakeBiasAcceleration, Q, V, frames) -> dict:
+    """Worst ``|J-dot_lwa v - Drake's bias|`` and where it is."""
+    worst = {"error": 0.0, "frame": None, "config": None, "compared": 0}
+    for f in frames:
+        mine = robot.jacobian_time_variation(Q, V, f, "local_world_aligned") @ V[..., None]
+        for n in range(len(Q)):
+            theirs = peer.bias(Q[n], V[n], f)
+            worst["compared"] += 1
+            err = float(np.max(np.abs(mine[n, :, 0] - theirs)))
+            if err > worst["error"] or worst["frame"] is None:
+                worst.update(error=err, frame=f, config=n)
+    return worst
+
+
 def compare_mujoco(robot, peer: MujocoJacobianDot, Q, V, frames) -> dict:
     """Worst ``|ours - mj_jacDot|`` (local_world_aligned J-dot) and where it is."""
     worst = {"error": 0.0, "frame": None, "config": None, "compared": 0}
@@ -344,21 +392,23 @@ def run(names=None, configs: int = 1000, seed: int = 0, frames: int | None = 8, 
                 if progress:
                     progress(row)
             if not mimic and mujoco_configs:
-                row = dict(robot=name, mimic=mimic, peer="mujoco", nq=robot.nq, nv=robot.nv,
-                           frames=len(chosen), configs=min(configs, mujoco_configs))
-                try:
-                    mpeer = MujocoJacobianDot(path, robot)
-                    n = row["configs"]
-                    w = compare_mujoco(robot, mpeer, Q[:n], V[:n], chosen)
-                except Exception as exc:  # noqa: BLE001 - not loadable there: a row, not a crash
-                    rows.append(dict(row, status="skipped", why=f"mujoco: {type(exc).__name__}: {exc}"))
-                    continue
-                row["errors"] = {"jacobian_dot/local_world_aligned": w}
-                row["over_tolerance"] = [] if w["error"] <= TOLERANCE else ["jacobian_dot/local_world_aligned"]
-                row["status"] = "PASS" if not row["over_tolerance"] else "FAIL"
-                rows.append(row)
-                if progress:
-                    progress(row)
+                n = min(configs, mujoco_configs)
+                for peer_name, make, cmp, key in (
+                        ("mujoco", MujocoJacobianDot, compare_mujoco, "jacobian_dot/local_world_aligned"),
+                        ("drake", DrakeBiasAcceleration, compare_drake, "bias_acceleration/local_world_aligned")):
+                    row = dict(robot=name, mimic=mimic, peer=peer_name, nq=robot.nq, nv=robot.nv,
+                               frames=len(chosen), configs=n)
+                    try:
+                        w = cmp(robot, make(path, robot), Q[:n], V[:n], chosen)
+                    except Exception as exc:  # noqa: BLE001 - not loadable there: a row, not a crash
+                        rows.append(dict(row, status="skipped", why=f"{peer_name}: {type(exc).__name__}: {exc}"))
+                        continue
+                    row["errors"] = {key: w}
+                    row["over_tolerance"] = [] if w["error"] <= TOLERANCE else [key]
+                    row["status"] = "PASS" if not row["over_tolerance"] else "FAIL"
+                    rows.append(row)
+                    if progress:
+                        progress(row)
     return dict(configs=configs, seed=seed, frames_per_robot=frames, tolerance=TOLERANCE, rows=rows,
                 worst=_worst(rows))
 
@@ -418,7 +468,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--frames", type=int, default=8, help="frames per robot, the deepest first (0: every frame)")
     p.add_argument("--mujoco-configs", type=int, default=100,
-                   help="configurations for the MuJoCo mj_jacDot peer (0: none)")
+                   help="configurations for the MuJoCo (mj_jacDot) and Drake (bias acceleration) peers (0: none)")
     p.add_argument("--out", default="results")
     args = p.parse_args(argv)
     names = None if not args.robots else [x.strip() for x in args.robots.split(",") if x.strip()]
@@ -433,7 +483,7 @@ def main(argv=None) -> int:
     for k, w in sorted(report["worst"].items()):
         print(f"  worst {k}: {w['error']:.2e} ({w['robot']}, {w['frame']})")
     print("  wrote " + ", ".join(str(f) for f in files.values()))
-    failed = [r for r in report["rows"] if r["status"] == "FAIL" and r.get("peer") in ("pinocchio", "mujoco")]
+    failed = [r for r in report["rows"] if r["status"] == "FAIL" and r.get("peer") in ("pinocchio", "mujoco", "drake")]
     return 1 if failed else 0
 
 
