@@ -465,10 +465,11 @@ class _Plan:
         tw = [model.xi[n[l]] if b < 0 else BASIS[model.kind[n[l]]][b] for l, b in zip(path.col_node, path.col_basis)]
         self.col_tw = np.ascontiguousarray(np.reshape(tw, (len(tw), 6)), dtype=np.float64)
         self.M = np.ascontiguousarray(model.M[path.node])
-        # (start, width, kind name) of each quaternion on the path, for the zero check
+        # (start, kind name) of every quaternion of the model, for the zero check (the numpy
+        # path refuses a zero quaternion anywhere, on the frame's path or not)
         self.quats = [(int(model.q_index[i]) + (3 if model.kind[i] == FLOATING else 0),
                        "floating" if model.kind[i] == FLOATING else "ball")
-                      for i in n if model.kind[i] in (FLOATING, BALL) and model.q_index[i] >= 0]
+                      for i in range(model.n_nodes) if model.kind[i] in (FLOATING, BALL) and model.q_index[i] >= 0]
 
     def geometry(self):
         return (self.kind, self.qi, self.mult, self.offset, self.xi, self.Kh, self.Kinv, self.col_node)
