@@ -58,8 +58,7 @@ except ImportError:  # pragma: no cover - exercised only without torch
 
 from .errors import InvalidInputError
 from .evaluators.torch import TorchModel
-from .model import FIXED, ONE_DOF, check_reference
-from .robot import Robot
+from .model import FIXED, ONE_DOF, Model, check_reference
 from .settings import numba_available
 
 __all__ = ["TorchRobot", "default_device"]
@@ -87,8 +86,10 @@ class TorchRobot:
     once.
     """
 
-    def __init__(self, robot: Robot, dtype=None, device=None, fast: bool = True):
-        if not isinstance(robot, Robot):
+    def __init__(self, robot, dtype=None, device=None, fast: bool = True):
+        # A Robot is recognised by its Model (importing Robot here would tie
+        # this module and robot.py, whose to_torch imports it, into a circle).
+        if not isinstance(getattr(robot, "model", None), Model):
             raise InvalidInputError(f"robot: expected a finite_screw.Robot, got {type(robot).__name__}")
         dtype = torch.float64 if dtype is None else dtype
         if dtype not in (torch.float32, torch.float64):
