@@ -215,9 +215,6 @@ class TorchModel:
         e = np.zeros((8, 1))
         e[0] = 1.0
         self.identity = torch.tensor(e, **kw)
-        self.last_row = torch.zeros(16, **kw)  # a pose's last row (0, 0, 0, 1), row-major
-        self.last_row[15] = 1.0
-        self.frame_last_row = torch.cat([self.last_row, torch.zeros(6, **kw)])
 
         self.multi: dict[int, dict] = {}
         for i in np.flatnonzero(self.multi_mask):
@@ -270,8 +267,7 @@ class TorchModel:
         H = plan.chain(qT)
         H = H.index_select(0, torch.tensor(rows, device=H.device)) if whole else H.index_select(0, plan.target_rows)
         T = torch.bmm(monomials(H).transpose(1, 2), forms)  # (n, B, 16)
-        # The last row (0, 0, 0, 1), exact; out of place, for torch.func.
-        T = T + self.last_row
+        T[..., 15] += 1  # the last row (0, 0, 0, 1), exact
         return T.view(T.shape[0], T.shape[1], 4, 4)
 
     def finite_screws(self, qT: torch.Tensor, nodes: tuple) -> torch.Tensor:
@@ -291,11 +287,8 @@ class TorchModel:
         plan, rows, forms, whole = self._traced_plan((node,))
         H = plan.chain(qT)
         X = monomials(H)  # (rows, 32, B)
-        # The pose (16 columns) and the origin rolled twice, (p_y, p_z, p_x)
-        # and (p_z, p_x, p_y), for the cross product w x p.
-        P = forms[0]
-        Y = X[rows[0]].t() @ torch.cat([P, P[:, [7, 11, 3]], P[:, [11, 3, 7]]], 1)  # (B, 22)
-        Y = Y + self.frame_last_row
+        Y = X[rows[0]].t() @ (_frame_form(forms[0]) if whole else plan.frame_form)  # (B, 22)
+        Y[:, 15] += 1
         T = Y[:, :16].view(-1, 4, 4)
         cols, vcols = self._columns(plan, H, X, wv=False)  # (n, B, 12): v, w, w rolled twice
         if whole:  # only the joints between the node and the root move it
@@ -439,6 +432,8 @@ class Plan:
         vc = None if vcols == list(range(model.nv)) else torch.tensor(vcols, **ikw)
         self.columns = {wv: (prow, (tm.col_wv if wv else tm.col_vw)[one] if one else None, multi_nodes, vc)
                         for wv in (True, False)}
+        if len(nodes) == 1:
+            self.frame_form = _frame_form(self.pose_forms[0])
         # The node of each compact column, in order.
         self.column_nodes = torch.tensor(one + [i for i in multi_nodes for _ in range(tm.multi[i]["nb"])], **ikw)
 
@@ -475,6 +470,12 @@ class Plan:
             prev = pieces[0] if len(pieces) == 1 else torch.cat(pieces, 0)
             out.append(prev)
         return out[0] if len(out) == 1 else torch.cat(out, 0)
+
+
+def _frame_form(P: torch.Tensor) -> torch.Tensor:
+    """A node's pose form ``(32, 16)`` -> ``(32, 22)``: the pose and its origin
+    rolled twice, ``(p_y, p_z, p_x)`` and ``(p_z, p_x, p_y)``, for ``w x p``."""
+    return torch.cat([P, P[:, [7, 11, 3]], P[:, [11, 3, 7]]], 1)
 
 
 # ---------------------------------------------------------------------------
