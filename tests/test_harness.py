@@ -400,3 +400,16 @@ def test_sweep_finite_screw_agrees_with_pinocchio(name):
         assert system != "finite-screw" or ("pinocchio", mode) in failed, result.load_failures
     bad = result.disagreements()
     assert not bad, bad[:3]
+
+
+def test_resolve_robots_takes_corpus_names():
+    """A registry name of an MJCF model resolves to its file (not to a URDF path)."""
+    from finite_screw import robots as registry
+
+    name = "dmc_cheetah"
+    try:
+        path = registry.model_path(name)
+    except (KeyError, FileNotFoundError):
+        pytest.skip("the corpus packages are not installed (make corpus)")
+    assert harness.resolve_robots(name) == [(name, str(path))]
+    assert str(path).endswith(".xml")

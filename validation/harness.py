@@ -345,7 +345,7 @@ def resolve_robots(robots) -> list[tuple[str, str]]:
                 raise FileNotFoundError(f"no model file at {item!r}")
             out.append((Path(item).stem, str(item)))
         else:
-            out.append((item, str(registry.urdf_path(item))))
+            out.append((item, str(registry.model_path(item))))
     return out
 
 
