@@ -550,33 +550,57 @@ def _set_column(out, v, col):
 
 
 @_jit
-def _jacobian_columns_one(P, plan, H, ref, out):
-    """One configuration's Jacobian ``out (6, nv)`` of the plan's last node,
-    ``H`` its chain (``_chain_one``)."""
-    last = plan.shape[0] - 1
-    Rf, pf = _frame_pose(P, plan, H, last)
+def _jacobian_path_one(q, P, plan, ref, poly, out):
+    """One configuration's Jacobian ``out (6, nv)`` of the plan's last node in
+    one pass, in registers: a Jacobian's plan is the frame's path to the
+    root (``make_plan`` of one node), so each row's parent is the chain so
+    far, ``h``. Each column is written in world (the derivative law:
+    ``mult Ad_{h_chain(parent)} xi``), then all are expressed in ``ref``
+    once the frame's pose is known. No scratch: nothing to allocate. A status code."""
+    for k in range(q.shape[0]):
+        if not abs(q[k]) < np.inf:
+            return _NONFINITE
+    status = _OK
     out[:, :] = 0.0
+    h = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for r in range(plan.shape[0]):
-        i, p, kind, v = int(plan[r, _NODE]), int(plan[r, _PARENT]), int(plan[r, _KIND]), int(plan[r, _VI])
-        if v < 0 or kind == FIXED:
+        i, kind, k, v = int(plan[r, _NODE]), int(plan[r, _KIND]), int(plan[r, _QI]), int(plan[r, _VI])
+        if kind == FIXED:  # identity △ parent = parent
             continue
         if kind == REVOLUTE or kind == PRISMATIC:
-            # The derivative law: Ad_{h_chain(parent)} xi, times the mimic multiplier.
+            xi = _row(P, i, _XI, 6)
             m = P[i, _MULT]
-            R, t = _pose(_row(H, p, 0, 8))
-            tw = _moved(R, t, _row(P, i, _XI, 6))
-            col = _expressed(ref, Rf, pf, (m * tw[0], m * tw[1], m * tw[2], m * tw[3], m * tw[4], m * tw[5]))
-            # += : a mimic leader collects its followers (unrolled: see _set_column)
-            out[0, v] += col[0]
-            out[1, v] += col[1]
-            out[2, v] += col[2]
-            out[3, v] += col[3]
-            out[4, v] += col[4]
-            out[5, v] += col[5]
+            x = m * q[k] + P[i, _OFFSET]
+            if kind == REVOLUTE:
+                c, s2 = _sincos_half(x, poly)
+                h_next = _joint_product(c, s2, xi, h)
+            else:
+                h_next = _joint_product(1.0, x, (0.0, 0.0, 0.0, xi[3], xi[4], xi[5]), h)
+            if v >= 0:
+                R, t = _pose(h)
+                tw = _moved(R, t, xi)
+                # += : a mimic leader collects its followers (unrolled: see _set_column)
+                out[0, v] += m * tw[3]
+                out[1, v] += m * tw[4]
+                out[2, v] += m * tw[5]
+                out[3, v] += m * tw[0]
+                out[4, v] += m * tw[1]
+                out[5, v] += m * tw[2]
+            h = h_next
             continue
-        R, t = _pose(_normalize(_product(_row(P, i, _K, 8), _row(H, i, 0, 8))))
+        hj, st = _multi_dof_h(q, k, P, i, kind, poly)
+        status = max(status, st)
+        h = _product(hj, h)
+        R, t = _pose(_normalize(_product(_row(P, i, _K, 8), h)))
         for j in range(6 if kind == FLOATING else 3):
-            _set_column(out, v + j, _expressed(ref, Rf, pf, _basis_twist(kind, j, R, t)))
+            _set_column(out, v + j, _expressed(0, R, R, _basis_twist(kind, j, R, t)))
+    if ref != 0:
+        R, t = _pose(h)
+        Rf, pf = _times_M(R, t, _row(P, int(plan[plan.shape[0] - 1, _NODE]), _M, 12))
+        for v in range(out.shape[1]):
+            _set_column(out, v, _expressed(ref, Rf, pf, (out[3, v], out[4, v], out[5, v],
+                                                         out[0, v], out[1, v], out[2, v])))
+    return status
 
 
 # ---------------------------------------------------------------------- lanes of a block
@@ -790,12 +814,8 @@ def _jacobian_range(Q, start, stop, m, out, mode):
     N, L, poly, ref = P.shape[0], plan.shape[0], m[0, _H_POLY] != 0.0, int(m[0, _H_REF])
     status = _OK
     if (mode & _BLOCKS) == 0:
-        H1, CS = _scratch_one(N, L)
         for b in range(start, stop):
-            st = _chain_one(Q[b], plan, P, H1, CS, poly)
-            status = max(status, st)
-            if st != _NONFINITE:
-                _jacobian_columns_one(P, plan, H1, ref, out[b])
+            status = max(status, _jacobian_path_one(Q[b], P, plan, ref, poly, out[b]))
         return status
     H, S = _scratch_block(N)
     Qt = np.zeros(Q.shape[1] * LANES)
@@ -861,11 +881,7 @@ def _fk_one(q, m, out):
 def _jacobian_one(q, m, out):
     """One configuration's Jacobian ``out (6, nv)``; a status code."""
     P, plan = _unpack(m)
-    H, CS = _scratch_one(P.shape[0], plan.shape[0])
-    status = _chain_one(q, plan, P, H, CS, m[0, _H_POLY] != 0.0)
-    if status != _NONFINITE:
-        _jacobian_columns_one(P, plan, H, int(m[0, _H_REF]), out)
-    return status
+    return _jacobian_path_one(q, P, plan, int(m[0, _H_REF]), m[0, _H_POLY] != 0.0, out)
 
 
 @_kernel(int64(_Q, _MODEL, _OUT_FK, int64))
