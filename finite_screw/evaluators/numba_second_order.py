@@ -222,8 +222,10 @@ def _one_dof_product(kind, x, xi, h2, out):
 
 
 @_jit
-def _columns(q, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H, hj, tmp, G, Rc, pc):
-    """The path's columns ``C (P, 6)`` and the frame pose ``(R, p)``; ``H (L, 8)`` .. ``pc``: scratch."""
+def _columns(q, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H, hj, tmp, G, Rc, pc,
+             need_pose):
+    """The path's columns ``C (P, 6)`` and (``need_pose``) the frame pose ``(R, p)``;
+    ``H (L, 8)`` .. ``pc``: scratch."""
     L = kind.shape[0]
     for l in range(L):
         if l > 0 and (kind[l] == 0 or qi[l] < 0):  # a fixed joint: the parent's screw, exactly
@@ -255,6 +257,8 @@ def _columns(q, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R,
             _normalize(tmp)
             _pose(tmp, Rc, pc)
             _adjoint(Rc, pc, col_tw[c], C[c])
+    if not need_pose:  # the world reference needs no frame pose
+        return
     # T = T(H_last) @ M
     _pose(H[L - 1], Rc, pc)
     for i in range(3):
@@ -314,8 +318,18 @@ def _jdot_kernel(Q, Vel, ref, kind, qi, mult, offset, xi, Kh, Kinv, col_node, co
     y = np.empty(6)
     pd = np.empty(3)
     for b in range(B):
-        _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc, pc)
+        _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc, pc,
+                 ref != 0)
         _velocities(C, Vel[b], col_v, last, Vp, Vf, cum)
+        if ref == 0:  # world: each column's V_p x c_p straight into the output
+            out[b, :, :] = 0.0
+            for c in range(P):
+                _bracket(Vp[c], C[c], x)
+                j = col_v[c]
+                for i in range(3):
+                    out[b, i, j] += x[3 + i]
+                    out[b, 3 + i, j] += x[i]
+            continue
         Js[:, :] = 0.0
         Jd[:, :] = 0.0
         for c in range(P):
@@ -364,7 +378,8 @@ def _acc_kernel(Q, Vel, Acc, ref, classical, kind, qi, mult, offset, xi, Kh, Kin
     Vr = np.empty(6)
     Ar = np.empty(6)
     for b in range(B):
-        _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc, pc)
+        _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc, pc,
+                 ref != 0)
         _velocities(C, Vel[b], col_v, last, Vp, Vf, cum)
         A[:] = 0.0
         for c in range(P):
@@ -404,7 +419,8 @@ def _hessian_kernel(Q, ref, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_
     x = np.empty(6)
     y = np.empty(6)
     for b in range(B):
-        _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc, pc)
+        _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc, pc,
+                 ref != 0)
         H[:, :, :] = 0.0
         Js[:, :] = 0.0
         for c in range(P):
