@@ -30,8 +30,12 @@ def _agreement(data: dict) -> list[str]:
         "### Agreement ([results/agreement.md](results/agreement.md))",
         "",
         f"{len(robots)} robots, {env['configs_per_robot']} configurations each (seed {env['seed']}, "
-        f"{env['dtype']}), pin {env['pinocchio']}, pytorch-kinematics {env['pytorch-kinematics']}, "
-        f"{env['date_utc'][:10]}; `make validate` regenerates it.",
+        f"{env['dtype']}), "
+        + ", ".join(f"{k} {env[k]}" for k in ("pinocchio", "pytorch-kinematics", "mujoco", "drake") if env.get(k))
+        + f", {env.get('execution', 'serial')}, {env['runtime_s']:.0f} s, {env['date_utc'][:10]}; "
+        "`make validate` regenerates it.",
+        "",
+        *[f"- **{system}**: {verdict}" for system, verdict in data.get("verdicts", {}).items()],
         "",
         "| pair | mimic | robots | records within tolerance | worst FK position (m) | worst FK rotation (rad) | worst Jacobian | tolerance FK / Jacobian |",
         "|---|---|---|---|---|---|---|---|",
@@ -104,60 +108,53 @@ def _float32(data: dict) -> list[str]:
     ]
 
 
-def _benchmark(data: dict) -> list[str]:
-    env = data["environment"]
-    lines = [
-        "### Speed ([results/benchmark.md](results/benchmark.md))",
-        "",
-        f"Medians of repeats, measured side by side in one process ({env['cpu']}, "
-        f"{env['usable_cores']} cores, {env['dtype']}, {env['date_utc'][:10]}); `make bench` regenerates it. "
-        "Timings on this shared machine move by tens of percent between runs.",
-        "",
-        "| target (issue #5) | ours (us/config) | peer (us/config) | speed-up | needed | status |",
-        "|---|---:|---:|---:|---:|---|",
-    ]
-    for t in data.get("targets", []):
-        if t.get("speedup") is None:
-            lines.append(f"| {t['target']} | - | - | - | {t['need']:g}x | {t['status']} |")
+#: Result files whose own generated sections the summary carries verbatim:
+#: (file, the headings whose sections are kept; None: the part above the first "## ").
+_SECTIONS = (
+    ("benchmark.md", ("## Small batches", "## Batch 1e4", "## Torch CPU")),
+    ("benchmark_second_order.md", None),
+    ("benchmark_ik.md", None),
+    ("benchmark_peers.md", ("## FK", "## Jacobian")),
+    ("corpus_agreement.md", None),
+    ("second_order.md", None),
+)
+
+
+def _sections(path: Path, keep) -> list[str]:
+    """The generated markdown of ``path``: its title as a link, then the part
+    above its first ``## `` heading (``keep`` None) or the sections whose
+    headings start with one of ``keep``. Headings move two levels down."""
+    lines = path.read_text().splitlines()
+    title = lines[0].lstrip("# ").strip() if lines and lines[0].startswith("# ") else path.stem
+    out = [f"### {title} ([results/{path.name}](results/{path.name}))"]
+    keeping = keep is None
+    for line in lines[1:]:
+        if line.startswith("## "):
+            if keep is None:
+                break
+            keeping = line.startswith(tuple(keep))
+            if keeping:
+                out += ["", "#" + "#" * 3 + line[2:]]
             continue
-        lines.append(f"| {t['target']} | {t['ours_us']:.3g} | {t['peer_us']:.3g} | "
-                     f"{t['speedup']:.2f}x | {t['need']:g}x | {t['status']} |")
-    per = {(r["robot"], r["quantity"], r["system"], r["batch"]): r["per_config_s"] for r in data["results"]}
-    floor = per.get(("panda", "fk", "write floor (np.empty + fill)", 10000))
-    pk = per.get(("panda", "fk", "pytorch-kinematics", 10000))
-    if floor and pk:
-        lines += ["", f"What bounds FK at batch 1e4: writing the `(B, 13, 4, 4)` float64 result alone (numpy's "
-                  f"memset, no kinematics) takes {floor * 1e6:.3g} us/config in the same run, so no FK returning "
-                  f"it can be more than {pk / floor:.0f}x faster than pytorch-kinematics ({pk * 1e6:.3g} us/config) "
-                  "on this machine."]
-    # Speed-ups over pytorch-kinematics at batch 1000 (issue #6's point).
-    rows = []
-    for robot in data.get("robots", []):
-        for quantity in data.get("quantities", []):
-            pk = per.get((robot, quantity, "pytorch-kinematics", 1000))
-            if not pk:
-                continue
-            cells = []
-            for system in ("finite-screw (numba)", "finite-screw (torch)"):
-                ours = per.get((robot, quantity, system, 1000))
-                cells.append(f"{pk / ours:.1f}x" if ours else "-")
-            rows.append(f"| {robot} | {quantity} | {pk * 1e6:.3g} | {cells[0]} | {cells[1]} |")
-    if rows:
-        lines += ["", "Speed-up over pytorch-kinematics (CPU, float64) at batch 1000:", "",
-                  "| robot | quantity | pytorch-kinematics (us/config) | finite-screw (numba) | finite-screw (torch) |",
-                  "|---|---|---:|---:|---:|", *rows]
-    return lines
+        if keeping:
+            out.append(line)
+    while out and not out[-1].strip():
+        out.pop()
+    return out
 
 
 def render(results: Path) -> str:
     parts: list[list[str]] = []
     for name, fn in [("agreement.json", _agreement), ("core_residuals.json", _core),
-                     ("benchmark.json", _benchmark), ("float32_error.json", _float32)]:
+                     ("float32_error.json", _float32)]:
         data = _load(results / name)
         if data is not None:
             section = fn(data)
             if section:
                 parts.append(section)
+    for name, keep in _SECTIONS:
+        if (results / name).exists():
+            parts.append(_sections(results / name, keep))
     body = "\n\n".join("\n".join(p) for p in parts)
     return f"{START}\n## Latest results\n\n{body}\n{END}"
 
