@@ -510,7 +510,10 @@ class NumbaSecondOrderEvaluator(SecondOrderEvaluator):
 
     @staticmethod
     def _flat(x: np.ndarray) -> np.ndarray:
-        return np.ascontiguousarray(x.reshape(math.prod(x.shape[:-1]), x.shape[-1]))  # -1 fails when nv = 0
+        """``(B, n)`` C-contiguous and writeable: one compiled signature per kernel (a read-only
+        array, as the checks' broadcast views are, would compile a second one)."""
+        x = x.reshape(math.prod(x.shape[:-1]), x.shape[-1])  # -1 fails when nv = 0
+        return np.ascontiguousarray(x) if x.flags.writeable else np.array(x, order="C")
 
     def _check_quaternions(self, plan: _Plan, Q: np.ndarray) -> None:
         for start, kind in plan.quats:
