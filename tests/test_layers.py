@@ -33,14 +33,14 @@ LAYERS = {
     "finite_screw.settings": 3,
     "finite_screw.io": 4,
     "finite_screw.evaluators": 5,
-    # The compiled kernels and the torch backward, until they move under evaluators/.
-    "finite_screw._kernels": 5,
+    # The torch backward (compiled and torch VJPs) beside the evaluators.
     "finite_screw._torch_grad": 5,
+    # The torch face reads a Robot's Model only; Robot.to_torch hands over to it.
+    "finite_screw.torch_backend": 5.5,
     "finite_screw.robot": 6,
     # The package's face re-exports Robot and the layers below it.
     "finite_screw": 6.5,
     "finite_screw.robots": 7,
-    "finite_screw.torch_backend": 7,
     "finite_screw.compat": 7,
     "finite_screw.cli": 7,
     "finite_screw.ik": 7,
@@ -54,12 +54,7 @@ FRONT_DOORS = {("finite_screw.cli", "finite_screw.validation")}
 #: Upward imports the tree still has, each a finding to fix, with why it is
 #: there; the cycle check leaves them out too. An entry that no longer occurs
 #: fails the test: remove it.
-KNOWN_UPWARD: dict[tuple[str, str], str] = {
-    ("finite_screw.robot", "finite_screw.torch_backend"):
-        "Robot.to_torch imports TorchRobot, and torch_backend imports Robot at module level "
-        "(for an isinstance check): a circle robot -> torch_backend -> robot. Fix: torch_backend "
-        "checks the robot's Model (finite_screw.model) instead of importing Robot.",
-}
+KNOWN_UPWARD: dict[tuple[str, str], str] = {}
 
 #: Modules that must not import numba or torch at module level, directly or
 #: through what they import at module level: the numpy path runs on numpy alone.
