@@ -309,7 +309,7 @@ def test_hidden_nodes_ball_joint_axis_points_and_ref(mimic, regime):
     revolute, prismatic and mimic joints): FK against 4x4 products, FK and
     every Jacobian against the numpy path, at every batch path (one
     configuration, serial, lane blocks, threaded)."""
-    from test_model import _random_q, _reference_poses, _tree
+    from toy_model import random_q as _random_q, reference_poses as _reference_poses, tree as _tree
 
     tree = _tree()
     robot = Robot.from_tree(tree, mimic=mimic)
@@ -333,7 +333,7 @@ def test_hidden_nodes_ball_joint_axis_points_and_ref(mimic, regime):
 @needs_numba
 @pytest.mark.parametrize("batched", [False, True])
 def test_zero_ball_quaternion_raises_like_numpy_path(batched):
-    from test_model import _tree
+    from toy_model import tree as _tree
 
     robot = Robot.from_tree(_tree())
     q = np.array(robot.neutral)

@@ -340,7 +340,7 @@ def test_bad_input_raises_our_errors():
 # --------------------------------------------------------------------------
 
 # The model layer's hand-written tree and its 4x4-product reference (tests/test_model.py).
-from test_model import _random_q, _reference_poses, _tree  # noqa: E402
+from toy_model import random_q as _random_q, reference_poses as _reference_poses, tree as _tree  # noqa: E402
 
 from robot_utils import integrate, twists_from_derivative  # noqa: E402
 
