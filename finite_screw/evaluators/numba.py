@@ -56,8 +56,11 @@ shared development machine) showed no 15% gain: calling the compiled entry
 points past numba's type dispatch (a dispatcher internal; 1.11x at one
 configuration's FK, 0.95x its Jacobian, 1.07x at B = 2), numba's threads
 (``prange``; 0.01x-0.09x at B = 1e3 and 1e4 on a loaded machine, where one
-descheduled thread stalls the whole call) and a scratch buffer shared
-between calls (unsafe without the GIL; one allocation per call instead).
+descheduled thread stalls the whole call), a scratch buffer shared
+between calls (unsafe without the GIL; one allocation per call instead),
+and taking batches of B < ``BLOCK_MIN_BATCH`` through the one-configuration
+kernels (a second signature, no mode argument: 1.12-1.14x at B = 1,
+1.08-1.10x at B = 2, kernel calls timed side by side).
 
 Calls. One configuration ``(nq,)`` and small ``(B, nq)`` batches take lean
 paths (a few checks, one allocation, one kernel call). Every call runs on
@@ -1010,7 +1013,8 @@ class NumbaEvaluator:
         (faster than attributes)."""
         one, serial, m, raise_ = _fk_one, _fk_serial, self._all, self._raise
         nq, shape_q, shape_out = self.nq, (self.nq,), self._shape_all
-        ndarray, float64_, empty, lean, mode = np.ndarray, _FLOAT64, np.empty, self._lean_fk, self._mode
+        ndarray, float64_, empty, lean = np.ndarray, _FLOAT64, np.empty, self._lean_fk
+        blocks = _BLOCKS if self.blocks else 0  # the batch kernel's mode from BLOCK_MIN_BATCH up (_mode)
         general = self._forward_kinematics
 
         def forward_kinematics(q, frames=None, out=None):
@@ -1020,17 +1024,18 @@ class NumbaEvaluator:
                     out = empty(shape_out)
                     try:
                         status = one(q, m, out)
-                    except TypeError:  # a read-only q: see _call
-                        status = _call(one, q, m, out)
+                    except TypeError:  # a read-only q: the general path copies it (see _call)
+                        return general(q, frames, None)
                     if status:
                         raise_(q)
                     return out
                 if len(shape) == 2 and shape[1] == nq and shape[0] <= lean:
-                    out = empty((shape[0],) + shape_out)
+                    B = shape[0]
+                    out = empty((B,) + shape_out)
                     try:
-                        status = serial(q, m, out, mode(shape[0]))
-                    except TypeError:  # a read-only q: see _call
-                        status = _call(serial, q, m, out, mode(shape[0]))
+                        status = serial(q, m, out, blocks if B >= BLOCK_MIN_BATCH else 0)
+                    except TypeError:  # a read-only q: as above
+                        return general(q, frames, None)
                     if status:
                         raise_(q)
                     return out
@@ -1108,7 +1113,8 @@ class NumbaEvaluator:
         one, serial, plans, plan_of, raise_ = (_jacobian_one, _jacobian_serial, self._jacobian_plans,
                                                self._jacobian_plan, self._raise)
         nq, shape_q, shape_out = self.nq, (self.nq,), (6, self.nv)
-        ndarray, float64_, empty, lean, mode = np.ndarray, _FLOAT64, np.empty, self._lean_jacobian, self._mode
+        ndarray, float64_, empty, lean = np.ndarray, _FLOAT64, np.empty, self._lean_jacobian
+        blocks = _BLOCKS if self.blocks else 0  # the batch kernel's mode from BLOCK_MIN_BATCH up (_mode)
         general = self._jacobian
 
         def jacobian(q, frame, reference="world", out=None):
@@ -1122,17 +1128,18 @@ class NumbaEvaluator:
                     out = empty(shape_out)
                     try:
                         status = one(q, m, out)
-                    except TypeError:  # a read-only q: see _call
-                        status = _call(one, q, m, out)
+                    except TypeError:  # a read-only q: the general path copies it (see _call)
+                        return general(q, m, None)
                     if status:
                         raise_(q)
                     return out
                 if len(shape) == 2 and shape[1] == nq and shape[0] <= lean:
-                    out = empty((shape[0],) + shape_out)
+                    B = shape[0]
+                    out = empty((B,) + shape_out)
                     try:
-                        status = serial(q, m, out, mode(shape[0]))
-                    except TypeError:  # a read-only q: see _call
-                        status = _call(serial, q, m, out, mode(shape[0]))
+                        status = serial(q, m, out, blocks if B >= BLOCK_MIN_BATCH else 0)
+                    except TypeError:  # a read-only q: as above
+                        return general(q, m, None)
                     if status:
                         raise_(q)
                     return out
