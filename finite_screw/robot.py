@@ -310,29 +310,3 @@ class Robot:
                 from .evaluators.second_order import SecondOrderEvaluator as Evaluator
             ev = cache[choice] = Evaluator(self.model)
         return ev
-
-    # ------------------------------------------------------------------ transitional
-    # The compiled and torch evaluators still read these per-link views; they
-    # go when those evaluators read the Model (URDF models: nodes == frames).
-
-    link_parent = property(lambda self: self.model.parent)
-    link_joint_name = property(lambda self: self.model.joint_name)
-    link_type = property(lambda self: self.model.kind)
-    link_q = property(lambda self: self.model.q_index)
-    link_v = property(lambda self: self.model.v_index)
-    link_mult = property(lambda self: self.model.mult)
-    link_offset = property(lambda self: self.model.offset)
-    link_xi = property(lambda self: self.model.xi)
-    link_M = property(lambda self: self.model.M)
-    link_K = property(lambda self: self.model.K)
-    ancestors = property(lambda self: self.model.ancestors)
-
-    def _chain_h(self, q):
-        from .evaluators.numpy import chain
-
-        return chain(self.model, q)
-
-    def _joint_screws(self, q, h, upto=None):
-        from .evaluators.numpy import joint_screws
-
-        return joint_screws(self.model, q, h, upto)

@@ -548,7 +548,8 @@ REGIMES = ("uniform", "special", "near_identity")
 
 def some_frames(robot, k: int, seed: int = 0) -> list:
     """Up to ``k`` frames: the deepest half (longest chains), then random others."""
-    depth = robot.ancestors.sum(axis=1)
+    fn = robot.model.frame_node
+    depth = robot.model.ancestors[np.ix_(fn, fn)].sum(axis=1)
     order = list(np.argsort(-depth, kind="stable"))
     deep = order[: (k + 1) // 2]
     rest = [i for i in order if i not in deep]

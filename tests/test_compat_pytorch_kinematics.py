@@ -145,7 +145,7 @@ def test_reproduces_pytorch_kinematics_sweep(name):
 def test_non_base_root_matches_pytorch_kinematics(name):
     ee = end_effector(name)
     path = [n for n in numpy_model(name).frame_names
-            if numpy_model(name).ancestors[numpy_model(name).frame_index(ee), numpy_model(name).frame_index(n)]]
+            if numpy_model(name).model.ancestors[numpy_model(name).frame_index(ee), numpy_model(name).frame_index(n)]]
     root = path[len(path) // 2]
     with quiet_pk():
         theirs = pkk.build_serial_chain_from_urdf(urdf_bytes(name), ee, root).to(dtype=torch.float64)
