@@ -24,6 +24,7 @@ block of the same repeat (``> 1``: finite-screw is faster). Writes
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import platform
 import statistics
@@ -155,11 +156,15 @@ def _bench_robot(robot, path, specs, repeats, notes):
         ee = frames[-1]
     Q = sample(fs.joint_types, fs.lower, fs.upper, CONFIGS, 0).Q
 
+    # Adapters may remember their last batch (the harness asks for three references of one
+    # Q in a row): each timed call alternates between two batches, so none is a cache hit.
+    batches = itertools.cycle((Q, np.ascontiguousarray(Q[::-1])))
+
     blocks = {}  # (row, quantity) -> zero-argument callable timing one block
     for label, ad in adapters.items():
-        blocks[f"{label} (adapter)", "fk"] = (lambda ad=ad: ad.fk(Q, frames))
+        blocks[f"{label} (adapter)", "fk"] = (lambda ad=ad: ad.fk(next(batches), frames))
         if REFERENCE in tuple(getattr(ad, "references", ())):
-            blocks[f"{label} (adapter)", "jacobian"] = (lambda ad=ad: ad.jacobian(Q, ee, REFERENCE))
+            blocks[f"{label} (adapter)", "jacobian"] = (lambda ad=ad: ad.jacobian(next(batches), ee, REFERENCE))
         try:
             for key, (prep, body) in _native_rows(label, ad, frames, ee).items():
                 P = prep(Q)
