@@ -340,6 +340,7 @@ def test_transform3d():
     single = fpk.Transform3d(rot=R, dtype=torch.float64)
     assert err(single.transform_points(torch.as_tensor(points)), points @ R.T) < 1e-15
     assert torch.equal(t[1].get_matrix(), t.get_matrix()[1:2])  # indexing keeps the batch axis
+    assert err(t[1].get_matrix(), M[1:2]) < 1e-15  # and the indexed pose is the independent one
     assert t.to(dtype=torch.float32).get_matrix().dtype == torch.float32
     with pytest.raises(InvalidInputError, match="matrix"):
         fpk.Transform3d(matrix=torch.zeros(3, 3))
