@@ -321,6 +321,22 @@ class LwaCache:
         return self._frames[frame]
 
 
+class FromLocalWorldAligned:
+    """A mixin for adapters whose native Jacobian is LOCAL_WORLD_ALIGNED (MuJoCo's
+    ``mj_jacBody``, Drake's translational/rotational pair): they define
+    ``_jacobian_lwa(Q, frame) -> (J (N, 6, nv), T (N, 4, 4))``, and the three
+    references follow from it, one computation per batch and frame (``LwaCache``)."""
+
+    def jacobian(self, Q, frame, reference):
+        Q = self._check_Q(Q)
+        self._check_reference(reference)
+        self._check_frames([frame])
+        if not hasattr(self, "_lwa"):
+            self._lwa = LwaCache()
+        J, T = self._lwa.get(Q, frame, lambda: self._jacobian_lwa(Q, frame))
+        return from_local_world_aligned_batch(J, T, reference)
+
+
 def quat_xyzw_to_matrix(q: np.ndarray) -> np.ndarray:
     """Unit quaternion ``[qx qy qz qw]`` (normalised here) -> 3x3."""
     x, y, z, w = np.asarray(q, float) / np.linalg.norm(q)

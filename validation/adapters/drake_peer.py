@@ -27,8 +27,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from .base import (REFERENCES, Adapter, LwaCache, Unsupported, file_format,
-                   from_local_world_aligned_batch, import_peer, matrix_to_quat_wxyz, quat_xyzw_to_matrix, urdf_joint_origins,
+from .base import (REFERENCES, Adapter, FromLocalWorldAligned, Unsupported, file_format,
+                   import_peer, matrix_to_quat_wxyz, quat_xyzw_to_matrix, urdf_joint_origins,
                    urdf_kinematics_xml, urdf_mimic_joints)
 
 __all__ = ["DrakeAdapter"]
@@ -37,7 +37,7 @@ _KIND = {"revolute": "revolute", "prismatic": "prismatic", "quaternion_floating"
          "planar": "planar", "ball_rpy": None}
 
 
-class DrakeAdapter(Adapter):
+class DrakeAdapter(FromLocalWorldAligned, Adapter):
     name = "drake"
     tolerance_class = "float64"
     formats = ("urdf",)
@@ -139,15 +139,6 @@ class DrakeAdapter(Adapter):
             for k, f in enumerate(frames):
                 out[n, k] = self._pose(f)
         return out
-
-    def jacobian(self, Q, frame, reference):
-        Q = self._check_Q(Q)
-        self._check_reference(reference)
-        self._check_frames([frame])
-        if not hasattr(self, "_lwa"):
-            self._lwa = LwaCache()
-        J, T = self._lwa.get(Q, frame, lambda: self._jacobian_lwa(Q, frame))
-        return from_local_world_aligned_batch(J, T, reference)
 
     def _jacobian_lwa(self, Q, frame):
         """``(N, 6, nv)`` world-axes Jacobians of the body origin, and ``(N, 4, 4)`` poses."""

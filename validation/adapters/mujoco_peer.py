@@ -31,14 +31,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import (REFERENCES, Adapter, LwaCache, Unsupported, file_format,
-                   from_local_world_aligned_batch, import_peer, matrix_to_quat_wxyz, quat_xyzw_to_matrix,
+from .base import (REFERENCES, Adapter, FromLocalWorldAligned, Unsupported, file_format,
+                   import_peer, matrix_to_quat_wxyz, quat_xyzw_to_matrix,
                    urdf_joint_origins, urdf_kinematics_xml, urdf_mimic_joints)
 
 __all__ = ["MujocoAdapter"]
 
 
-class MujocoAdapter(Adapter):
+class MujocoAdapter(FromLocalWorldAligned, Adapter):
     name = "mujoco"
     tolerance_class = "float64"
     formats = ("urdf", "mjcf")
@@ -186,15 +186,6 @@ class MujocoAdapter(Adapter):
                     planar.append((len(cols), self._q0[n] + 2))
                 cols += adr
         return np.array(cols, dtype=int), free, planar
-
-    def jacobian(self, Q, frame, reference):
-        Q = self._check_Q(Q)
-        self._check_reference(reference)
-        self._check_frames([frame])
-        if not hasattr(self, "_lwa"):
-            self._lwa = LwaCache()
-        J, T = self._lwa.get(Q, frame, lambda: self._jacobian_lwa(Q, frame))
-        return from_local_world_aligned_batch(J, T, reference)
 
     def _jacobian_lwa(self, Q, frame):
         """``(N, 6, nv)`` world-axes Jacobians of the body origin, and ``(N, 4, 4)`` poses."""
