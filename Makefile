@@ -11,7 +11,8 @@ install: $(STAMP)
 
 # torch is pinned to the CPU build that lies on this machine's disk; an
 # unpinned torch would pull a CUDA build of several GB.
-$(STAMP): pyproject.toml
+# setup.py builds the C call path (finite_screw/evaluators/_fastcall.c) in place.
+$(STAMP): pyproject.toml setup.py finite_screw/evaluators/_fastcall.c
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q torch==2.13.0

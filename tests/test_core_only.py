@@ -57,7 +57,7 @@ def core(tmp_path_factory):
     src = root / "src"
     src.mkdir()
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc")
-    for name in ("pyproject.toml", "README.md"):
+    for name in ("pyproject.toml", "setup.py", "README.md"):
         shutil.copy(REPO / name, src / name)
     for name in ("finite_screw", "robots", "validation"):
         shutil.copytree(REPO / name, src / name, ignore=ignore)

@@ -104,7 +104,7 @@ def test_calls_leave_the_packed_model_untouched():
     calls = _work(robot, tree, seed=3)
     for call, _ in calls:  # builds every plan
         call()
-    packed = [ev._all, *[hit[0] for hit in ev._frame_plans.values()], *ev._jacobian_plans.values()]
+    packed = [ev._all, *[hit[0] for hit in ev._frame_plans.values()], *[hit[0] for hit in ev._jacobian_plans.values()]]
     assert len(packed) == 1 + 1 + len(REFERENCES)
     before = [m.copy() for m in packed]
     for call, expected in calls:

@@ -41,8 +41,8 @@ robots load with ``mimic=False`` so that all systems evaluate the same joints):
    it earns >= 15% (``EARNS``) at the batch sizes it targets against the
    plain variant built from the same source with it off
    (``finite_screw.evaluators.numba.NumbaEvaluator(model, blocks=False |
-   sincos="libm" | stream=False | stream="always")``). The gain is the
-   median of without / with.
+   sincos="libm" | stream=False | stream="always" | fastcall=False)``). The
+   gain is the median of without / with.
 
 Only public names are used: ``Robot``, ``Robot.evaluator``,
 ``NumbaEvaluator``'s variants, the drop-in's and pytorch-kinematics' APIs, and
@@ -262,6 +262,9 @@ COMPLICATIONS = (
     ("streaming stores", {}, {"stream": False}, "fk", LARGE, False),
     ("streaming stores", {}, {"stream": False}, "fk", 100_000, True),
     ("no streaming into fresh pages (FRESH_PAGES_BYTES)", {}, {"stream": "always"}, "fk", 100_000, False),
+    ("C call path (_fastcall)", {}, {"fastcall": False}, "fk", "(nq,)", False),
+    ("C call path (_fastcall)", {}, {"fastcall": False}, "jacobian", "(nq,)", False),
+    ("C call path (_fastcall)", {}, {"fastcall": False}, "jacobian", 2, False),
 )
 
 
@@ -392,6 +395,8 @@ def run(robots=DEFAULT_ROBOTS, batches=SMALL_BATCHES, quantities=QUANTITIES, rep
         robot.forward_kinematics(Q[:LANES_WARM]), robot.jacobian(Q[:LANES_WARM], ee)
         notes.append(f"{name}: the {robot.evaluator('auto').name} evaluator bound and warmed in "
                      f"{time.perf_counter() - t0:.2f} s")
+        if getattr(robot.evaluator("auto"), "fastcall", None) is False:
+            notes.append(f"{name}: the C extension is not built: small calls go through numba's dispatcher")
         try:
             pin = _Pinocchio(path, robot, ee)
         except Exception as exc:

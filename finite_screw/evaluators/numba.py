@@ -51,6 +51,18 @@ paying off, and the switch that turns it off for that row:
   own arrays above ``FRESH_PAGES_BYTES`` (``stream="always"``). This, and
   only this, reaches below numba's public API: an ``intrinsic`` built with
   ``numba.core.cgutils`` and llvmlite;
+- **a C call path for small calls** (``fastcall=False``: through numba's
+  dispatcher, as on an install built without a C compiler): the two kernels
+  are also compiled as C callbacks (``numba.cfunc``, ``_fk_c`` and
+  ``_jacobian_c``), and ``_fastcall.c`` (the package's one C extension, built
+  by setup.py where a compiler is found; no kinematics in it) calls them:
+  ``Kernel`` does the checks, the allocation and the call of one
+  configuration ``(nq,)`` or a small batch in C, and ``Lean`` is
+  ``forward_kinematics`` / ``jacobian`` themselves, picking the Kernel of
+  the call's frame and reference, and passing every other call to the
+  Python methods. For one configuration, numba's dispatch and the Python
+  around it cost more than the kinematics.
+
 What went, because the same bench (alternating repeats, panda, on the
 shared development machine) showed no 15% gain: calling the compiled entry
 points past numba's type dispatch (a dispatcher internal; 1.11x at one
@@ -62,8 +74,10 @@ and taking batches of B < ``BLOCK_MIN_BATCH`` through the one-configuration
 kernels (a second signature, no mode argument: 1.12-1.14x at B = 1,
 1.08-1.10x at B = 2, kernel calls timed side by side).
 
-Calls. One configuration ``(nq,)`` and small ``(B, nq)`` batches take lean
-paths (a few checks, one allocation, one kernel call). Every call runs on
+Calls. One configuration ``(nq,)`` and small ``(B, nq)`` batches of a
+C-contiguous float64 array, without ``out=`` or ``frames=``, take lean paths
+(a few checks, one allocation, one kernel call: ``NumbaEvaluator._lean``);
+everything else takes the general one, which converts and checks. Every call runs on
 the calling thread: to use several cores, call from several threads (the
 batch kernels release the GIL), e.g. one chunk of ``q`` each.
 
@@ -106,6 +120,11 @@ from ..model import BALL, FIXED, FLOATING, PLANAR, PRISMATIC, REFERENCES, REVOLU
 from ..screw import FiniteScrew
 from ..settings import _SMALL_BYTES, check_out, check_output_bytes
 
+try:  # the C call path of the lean calls (setup.py builds it where a C compiler is found)
+    from . import _fastcall
+except ImportError:  # pragma: no cover - built without a compiler: numba's dispatcher instead
+    _fastcall = None
+
 __all__ = ["NumbaEvaluator", "LANES", "BLOCK_MIN_BATCH", "STREAM_MIN_BYTES", "FRESH_PAGES_BYTES",
            "SINCOS_LIMIT"]
 
@@ -131,7 +150,7 @@ _MULT, _OFFSET, _XI, _M, _K, _KINV = 0, 1, 2, 8, 20, 28
 _NP = 36
 _NODE, _PARENT, _KIND, _QI, _VI, _SLOT, _ROW = 0, 1, 2, 3, 4, 5, 6
 # Header columns.
-_H_N, _H_L, _H_REF, _H_POLY, _H_BLOCKS = 0, 1, 2, 3, 4
+_H_N, _H_L, _H_REF, _H_POLY, _H_BLOCKS, _H_NQ, _H_NV, _H_K = 0, 1, 2, 3, 4, 5, 6, 7
 # Status codes the kernels return (any non-zero: bad input).
 _OK, _NONFINITE, _ZERO_QUATERNION = 0, 1, 2
 # The batch kernels' mode bits.
@@ -899,6 +918,40 @@ def _jacobian_serial(Q, m, out, mode):
     return _jacobian_range(Q, 0, Q.shape[0], m, out, mode)
 
 
+# The same two kernels as C callbacks, for the C call path of the lean calls
+# (``_fastcall.c``): ``status = kernel(q, B, m, out)`` on raw pointers, every
+# size read from the packed array's header. numba.cfunc is public API; its
+# ``address`` is the function pointer. They call the compiled serial entry
+# points (no second compilation of the kernels: that doubled the cold start).
+_PTR = numba.types.CPointer(float64)
+_C_SIGNATURE = int64(_PTR, int64, _PTR, _PTR)
+
+
+@_jit
+def _model_at(m_ptr):
+    """The packed model array behind ``m_ptr``: its header row gives its rows."""
+    head = numba.carray(m_ptr, (_NP,))
+    return numba.carray(m_ptr, (1 + int(head[_H_N]) + int(head[_H_L]), _NP))
+
+
+@numba.cfunc(_C_SIGNATURE, cache=True, fastmath=_FASTMATH, error_model="numpy")
+def _fk_c(q_ptr, B, m_ptr, out_ptr):
+    """``_fk_serial`` for a C-ordered ``q (B, nq)`` and a new ``out (B, K, 4, 4)``."""
+    m = _model_at(m_ptr)
+    Q = numba.carray(q_ptr, (B, int(m[0, _H_NQ])))
+    out = numba.carray(out_ptr, (B, int(m[0, _H_K]), 4, 4))
+    return _fk_serial(Q, m, out, _BLOCKS if B >= BLOCK_MIN_BATCH and m[0, _H_BLOCKS] != 0.0 else 0)
+
+
+@numba.cfunc(_C_SIGNATURE, cache=True, fastmath=_FASTMATH, error_model="numpy")
+def _jacobian_c(q_ptr, B, m_ptr, out_ptr):
+    """``_jacobian_serial`` for a C-ordered ``q (B, nq)`` and a new ``out (B, 6, nv)``."""
+    m = _model_at(m_ptr)
+    Q = numba.carray(q_ptr, (B, int(m[0, _H_NQ])))
+    out = numba.carray(out_ptr, (B, 6, int(m[0, _H_NV])))
+    return _jacobian_serial(Q, m, out, _BLOCKS if B >= BLOCK_MIN_BATCH and m[0, _H_BLOCKS] != 0.0 else 0)
+
+
 # ---------------------------------------------------------------------- packing a Model
 
 
@@ -940,11 +993,12 @@ def make_plan(model: Model, nodes, slots: bool) -> np.ndarray:
     return plan
 
 
-def pack(P: np.ndarray, plan: np.ndarray, reference: int = 0, poly: bool = True) -> np.ndarray:
+def pack(P: np.ndarray, plan: np.ndarray, *, nq: int, nv: int, K: int = 0, reference: int = 0,
+         poly: bool = True, blocks: bool = True) -> np.ndarray:
     """One float64 array for the kernels: header, ``P``, the plan (module docstring)."""
     N, L = P.shape[0], plan.shape[0]
     m = np.zeros((1 + N + L, _NP))
-    m[0, [_H_N, _H_L, _H_REF, _H_POLY]] = N, L, reference, float(poly)
+    m[0, [_H_N, _H_L, _H_REF, _H_POLY, _H_BLOCKS, _H_NQ, _H_NV, _H_K]] = N, L, reference, poly, blocks, nq, nv, K
     m[1:1 + N] = P
     m[1 + N:, :plan.shape[1]] = plan
     return m  # shared by threads: never written after packing
@@ -976,12 +1030,14 @@ class NumbaEvaluator:
     for the core benchmark's A/B rows (module docstring): ``blocks=False``
     (one configuration at a time), ``sincos="libm"``, ``stream=False``
     (ordinary stores), ``stream="always"`` (streaming stores also into fresh
-    pages). Users keep the defaults.
+    pages), ``fastcall=False`` (the lean calls through numba's dispatcher,
+    as without the C extension). Users keep the defaults.
     """
 
     name = "numba"
 
-    def __init__(self, model: Model, *, blocks: bool = True, sincos: str = "poly", stream=True):
+    def __init__(self, model: Model, *, blocks: bool = True, sincos: str = "poly", stream=True,
+                 fastcall: bool = True):
         if sincos not in ("poly", "libm"):
             raise InvalidInputError(f"sincos: expected 'poly' or 'libm', got {sincos!r}")
         if stream not in (True, False, "always"):
@@ -989,12 +1045,15 @@ class NumbaEvaluator:
         self.model = model
         self.nq, self.nv = model.nq, model.nv
         self.blocks, self.stream, self.poly = bool(blocks), stream, sincos == "poly"
+        #: Whether the lean calls take the C call path (``_fastcall.c``).
+        self.fastcall = bool(fastcall) and _fastcall is not None
         self.P = pack_parameters(model)
         F = len(model.frame_names)
-        self._all = pack(self.P, make_plan(model, model.frame_node, slots=True), poly=self.poly)
+        self._all = self._pack(make_plan(model, model.frame_node, slots=True), K=F)
         self._shape_all = (F, 4, 4)
         self._frame_plans: dict = {}  # frames -> (packed, K, index); only grows
-        self._jacobian_plans: dict = {}  # (frame, reference) -> packed; only grows
+        self._jacobian_plans: dict = {}  # (frame, reference) -> (packed, lean call); only grows
+        self._jacobian_kernels: dict = {}  # (frame, reference) -> lean call, for _fastcall.Lean; only grows
         # The largest batch the lean paths take: small enough for no memory check.
         self._lean_fk = _SMALL_BYTES // (F * 128 or 1)
         self._lean_jacobian = _SMALL_BYTES // (6 * 8 * self.nv or 1)
@@ -1004,46 +1063,65 @@ class NumbaEvaluator:
     def _mode(self, B: int) -> int:
         return _BLOCKS if self.blocks and B >= BLOCK_MIN_BATCH else 0
 
+    def _pack(self, plan, K: int = 0, reference: int = 0) -> np.ndarray:
+        return pack(self.P, plan, nq=self.nq, nv=self.nv, K=K, reference=reference, poly=self.poly,
+                    blocks=self.blocks)
+
+    # ------------------------------------------------------------------ lean calls
+
+    def _lean(self, quantity: str, m: np.ndarray, shape_out: tuple, max_batch: int):
+        """``lean(q)``: the result for one configuration ``(nq,)`` or a small
+        ``(B, nq)`` batch (``B <= max_batch``) of a float64 array, or None for
+        anything else, or bad input: the general path then converts, checks
+        and raises. The C call path (``_fastcall.Kernel``: its checks, the
+        allocation and the call in C) where built, else the same in Python
+        around numba's dispatcher."""
+        if self.fastcall:
+            kernel = _fk_c if quantity == "fk" else _jacobian_c
+            return _fastcall.Kernel(kernel.address, m, self.nq, shape_out, max(max_batch, 1), BLOCK_MIN_BATCH)
+        one, serial = (_fk_one, _fk_serial) if quantity == "fk" else (_jacobian_one, _jacobian_serial)
+        nq, shape_q = self.nq, (self.nq,)
+        ndarray, float64_, empty = np.ndarray, _FLOAT64, np.empty
+        blocks = _BLOCKS if self.blocks else 0  # the batch kernel's mode from BLOCK_MIN_BATCH up (_mode)
+
+        def lean(q):  # every name a closure variable: faster than attributes
+            if type(q) is not ndarray or q.dtype is not float64_:
+                return None
+            shape = q.shape
+            try:  # a read-only q raises TypeError (one signature each: see _call)
+                if shape == shape_q:
+                    out = empty(shape_out)
+                    status = one(q, m, out)
+                elif len(shape) == 2 and shape[1] == nq and 0 < shape[0] <= max_batch:
+                    out = empty(shape[:1] + shape_out)
+                    status = serial(q, m, out, blocks if shape[0] >= BLOCK_MIN_BATCH else 0)
+                else:
+                    return None
+            except TypeError:
+                return None
+            return None if status else out
+
+        return lean
+
     # ------------------------------------------------------------------ FK
 
     def _lean_forward_kinematics(self):
-        """``forward_kinematics`` with lean paths for a float64 array of all
-        frames: one configuration ``(nq,)``, or a small ``(B, nq)`` batch:
-        a few checks, one allocation, one call, every name a closure variable
-        (faster than attributes)."""
-        one, serial, m, raise_ = _fk_one, _fk_serial, self._all, self._raise
-        nq, shape_q, shape_out = self.nq, (self.nq,), self._shape_all
-        ndarray, float64_, empty, lean = np.ndarray, _FLOAT64, np.empty, self._lean_fk
-        blocks = _BLOCKS if self.blocks else 0  # the batch kernel's mode from BLOCK_MIN_BATCH up (_mode)
-        general = self._forward_kinematics
+        """``forward_kinematics``, with the lean call for every frame (``_lean``):
+        with the C call path, a ``_fastcall.Lean`` (the same in C)."""
+        lean, general = self._lean("fk", self._all, self._shape_all, self._lean_fk), self._forward_kinematics
+        if self.fastcall:
+            return _fastcall.Lean({None: lean}, general, ("frames", "out"), 1, (None, None))
 
         def forward_kinematics(q, frames=None, out=None):
-            if out is None and frames is None and type(q) is ndarray and q.dtype is float64_:
-                shape = q.shape
-                if shape == shape_q:
-                    out = empty(shape_out)
-                    try:
-                        status = one(q, m, out)
-                    except TypeError:  # a read-only q: the general path copies it (see _call)
-                        return general(q, frames, None)
-                    if status:
-                        raise_(q)
-                    return out
-                if len(shape) == 2 and shape[1] == nq and shape[0] <= lean:
-                    B = shape[0]
-                    out = empty((B,) + shape_out)
-                    try:
-                        status = serial(q, m, out, blocks if B >= BLOCK_MIN_BATCH else 0)
-                    except TypeError:  # a read-only q: as above
-                        return general(q, frames, None)
-                    if status:
-                        raise_(q)
-                    return out
+            if out is None and frames is None:
+                result = lean(q)
+                if result is not None:
+                    return result
             return general(q, frames, out)
 
         return forward_kinematics
 
-    def _forward_kinematics(self, q, frames, out=None) -> np.ndarray:
+    def _forward_kinematics(self, q, frames=None, out=None) -> np.ndarray:
         """FK of any batch; a frame subset through its own plan."""
         if frames is None:
             m, K, index = self._all, self._shape_all[0], None
@@ -1089,13 +1167,14 @@ class NumbaEvaluator:
             uniq = list(dict.fromkeys(idx))
             index = None if len(uniq) == len(idx) else np.array([uniq.index(f) for f in idx])
             plan = make_plan(self.model, self.model.frame_node[uniq] if uniq else [], slots=True)
-            hit = (pack(self.P, plan, poly=self.poly), len(uniq), index)
+            hit = (self._pack(plan, K=len(uniq)), len(uniq), index)
             self._frame_plans[key] = hit
         return hit
 
     # ------------------------------------------------------------------ Jacobian
 
-    def _jacobian_plan(self, frame, reference) -> np.ndarray:
+    def _jacobian_plan(self, frame, reference) -> tuple:
+        """``(packed, lean call)`` of one frame's Jacobian in ``reference``."""
         key = (frame, reference)
         try:
             hit = self._jacobian_plans.get(key)
@@ -1104,47 +1183,29 @@ class NumbaEvaluator:
         if hit is None:
             node = self.model.frame_node[self.model.frame_index(frame)]
             check_reference(reference)
-            hit = pack(self.P, make_plan(self.model, [node], slots=False), _REF_CODE[reference], self.poly)
+            m = self._pack(make_plan(self.model, [node], slots=False), reference=_REF_CODE[reference])
+            hit = (m, self._lean("jacobian", m, (6, self.nv), self._lean_jacobian))
             self._jacobian_plans[key] = hit
+            self._jacobian_kernels[key] = hit[1]
         return hit
 
     def _lean_jacobian_call(self):
-        """``jacobian`` with the lean paths of ``forward_kinematics``."""
-        one, serial, plans, plan_of, raise_ = (_jacobian_one, _jacobian_serial, self._jacobian_plans,
-                                               self._jacobian_plan, self._raise)
-        nq, shape_q, shape_out = self.nq, (self.nq,), (6, self.nv)
-        ndarray, float64_, empty, lean = np.ndarray, _FLOAT64, np.empty, self._lean_jacobian
-        blocks = _BLOCKS if self.blocks else 0  # the batch kernel's mode from BLOCK_MIN_BATCH up (_mode)
-        general = self._jacobian
+        """``jacobian``, with the lean call of each (frame, reference) (``_lean``)."""
+        plans, plan_of, general = self._jacobian_plans, self._jacobian_plan, self._jacobian
 
         def jacobian(q, frame, reference="world", out=None):
             try:
-                m = plans[(frame, reference)]
+                m, lean = plans[(frame, reference)]
             except (KeyError, TypeError):
-                m = plan_of(frame, reference)
-            if out is None and type(q) is ndarray and q.dtype is float64_:
-                shape = q.shape
-                if shape == shape_q:
-                    out = empty(shape_out)
-                    try:
-                        status = one(q, m, out)
-                    except TypeError:  # a read-only q: the general path copies it (see _call)
-                        return general(q, m, None)
-                    if status:
-                        raise_(q)
-                    return out
-                if len(shape) == 2 and shape[1] == nq and shape[0] <= lean:
-                    B = shape[0]
-                    out = empty((B,) + shape_out)
-                    try:
-                        status = serial(q, m, out, blocks if B >= BLOCK_MIN_BATCH else 0)
-                    except TypeError:  # a read-only q: as above
-                        return general(q, m, None)
-                    if status:
-                        raise_(q)
-                    return out
+                m, lean = plan_of(frame, reference)
+            if out is None:
+                result = lean(q)
+                if result is not None:
+                    return result
             return general(q, m, out)
 
+        if self.fastcall:  # the same in C; what it does not take, it passes on to the closure
+            return _fastcall.Lean(self._jacobian_kernels, jacobian, ("frame", "reference", "out"), 2, ("world", None))
         return jacobian
 
     def _jacobian(self, q, m, out=None) -> np.ndarray:

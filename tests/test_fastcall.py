@@ -1,0 +1,280 @@
+"""The compiled evaluator's small calls: the C call path (``_fastcall``) and
+the Python one around numba's dispatcher (``fastcall=False``, and every
+install built without a C compiler).
+
+Both must give the numpy reference's numbers (to the 1e-13 of
+tests/test_kernels.py) for one configuration ``(nq,)`` and small ``(B, nq)``
+batches, and must hand every other call (another layout, dtype, shape,
+``out=``, ``frames=``, keywords, bad input) to the general path unchanged:
+the same result, or the same typed error, as the Python path. The C objects
+must not leak references.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from finite_screw import Robot, robots
+from finite_screw.errors import FrameNotFoundError, InvalidInputError
+from finite_screw.settings import numba_available
+
+from robot_utils import random_tree_urdf, read_tree, sample_q
+
+pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is not installed ('finite-screw[fast]')")
+
+TOL = 1e-13
+REFERENCES = ("world", "local", "local_world_aligned")
+REGIMES = ("uniform", "special", "near_identity")
+#: Small batches: one and two configurations, the last one-at-a-time size, the first lane-block size, more.
+SHAPES = (None, 1, 2, 7, 8, 40)  # None: one configuration (nq,)
+CASES = ("panda", "pr2", "a1:floating", "tree_all_types", "random_tree")
+
+_CACHE: dict = {}
+
+
+def _fastcall():
+    from finite_screw.evaluators import numba as nb
+
+    return nb._fastcall
+
+
+needs_c = pytest.mark.skipif(numba_available() and _fastcall() is None,
+                             reason="the C extension was not built (no C compiler at install)")
+
+
+def load(case: str):
+    """``(robot, tree, {True: C path evaluator, False: Python path evaluator})``."""
+    if case not in _CACHE:
+        from finite_screw.evaluators.numba import NumbaEvaluator
+
+        name, *flags = case.split(":")
+        if name == "random_tree":
+            text = random_tree_urdf(seed=11, n_joints=12, mimic="any")
+        elif name in robots.test_urdf_names():
+            text = robots.test_urdf_path(name).read_text()
+        else:
+            text = robots.urdf_path(name).read_text()
+        robot = Robot.from_urdf(text, floating_base="floating" in flags)
+        evs = {fast: NumbaEvaluator(robot.model, fastcall=fast) for fast in (True, False)}
+        _CACHE[case] = (robot, read_tree(text), evs)
+    return _CACHE[case]
+
+
+def _q(robot, tree, B, regime, seed=0):
+    Q = sample_q(robot, 1 if B is None else B, np.random.default_rng(seed), regime, tree)
+    return np.ascontiguousarray(Q[0] if B is None else Q)
+
+
+def test_the_default_evaluator_takes_the_c_path_when_built():
+    robot, _, evs = load("panda")
+    assert evs[True].fastcall is (_fastcall() is not None)
+    assert evs[False].fastcall is False
+    assert robot.evaluator("numba").fastcall is (_fastcall() is not None)
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["c", "python"])
+@pytest.mark.parametrize("regime", REGIMES)
+@pytest.mark.parametrize("B", SHAPES, ids=lambda B: "one" if B is None else f"B{B}")
+@pytest.mark.parametrize("case", CASES)
+def test_small_calls_agree_with_numpy(case, B, regime, fast):
+    robot, tree, evs = load(case)
+    ev = evs[fast]
+    q = _q(robot, tree, B, regime)
+    T = ev.forward_kinematics(q)
+    T_ref = robot.forward_kinematics(q, backend="numpy")
+    assert T.shape == T_ref.shape and T.dtype == np.float64 and T.flags.c_contiguous
+    assert np.abs(T - T_ref).max(initial=0.0) <= TOL
+    for frame in (robot.frame_names[-1], robot.frame_names[len(robot.frame_names) // 2]):
+        for reference in REFERENCES:
+            J = ev.jacobian(q, frame, reference)
+            J_ref = robot.jacobian(q, frame, reference, backend="numpy")
+            assert J.shape == J_ref.shape and J.flags.c_contiguous
+            assert np.abs(J - J_ref).max(initial=0.0) <= TOL, (frame, reference)
+
+
+def test_each_call_returns_a_new_array():
+    robot, tree, evs = load("panda")
+    q = _q(robot, tree, None, "uniform")
+    for ev in evs.values():
+        a, b = ev.forward_kinematics(q), ev.forward_kinematics(q)
+        assert a is not b and not np.shares_memory(a, b) and np.array_equal(a, b)
+        a, b = ev.jacobian(q, "panda_hand"), ev.jacobian(q, "panda_hand")
+        assert a is not b and not np.shares_memory(a, b) and np.array_equal(a, b)
+
+
+def _inputs(robot, tree):
+    """Inputs the lean paths do not take, each handed to the general path."""
+    Q = _q(robot, tree, 5, "uniform")
+    strided = np.zeros((5, 2 * robot.nq))
+    strided[:, ::2] = Q
+    wide = np.zeros(2 * robot.nq)
+    wide[::2] = Q[0]
+    read_only = Q.copy()
+    read_only.setflags(write=False)
+    return {
+        "fortran": np.asfortranarray(Q), "strided": strided[:, ::2], "strided_one": wide[::2],
+        "float32": Q.astype(np.float32), "big_endian": Q.astype(">f8"), "list": Q.tolist(),
+        "list_one": Q[0].tolist(), "batch_3d": Q[:4].reshape(2, 2, robot.nq), "read_only": read_only,
+        "broadcast": np.broadcast_to(Q[0], (5, robot.nq)), "large": _q(robot, tree, 3000, "uniform"),
+        "empty_batch": np.zeros((0, robot.nq)),
+    }
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["c", "python"])
+@pytest.mark.parametrize("case", ["panda", "tree_all_types"])
+def test_other_inputs_take_the_general_path(case, fast):
+    robot, tree, evs = load(case)
+    ev = evs[fast]
+    frame = robot.frame_names[-1]
+    for label, q in _inputs(robot, tree).items():
+        q64 = np.asarray(q, dtype=np.float64)
+        T = ev.forward_kinematics(q)
+        assert T.shape == q64.shape[:-1] + (len(robot.frame_names), 4, 4), label
+        assert np.abs(T - robot.forward_kinematics(q64, backend="numpy")).max(initial=0.0) <= TOL, label
+        J = ev.jacobian(q, frame, "local")
+        assert np.abs(J - robot.jacobian(q64, frame, "local", backend="numpy")).max(initial=0.0) <= TOL, label
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["c", "python"])
+def test_every_call_form(fast):
+    """Keywords, ``frames=``, ``out=`` and defaults, as the evaluator interface takes them."""
+    robot, tree, evs = load("panda")
+    ev = evs[fast]
+    q = _q(robot, tree, None, "uniform")
+    T_ref = robot.forward_kinematics(q, backend="numpy")
+    J_world = robot.jacobian(q, "panda_hand", "world", backend="numpy")
+    J_lwa = robot.jacobian(q, "panda_hand", "local_world_aligned", backend="numpy")
+    some = ["panda_hand", "panda_link3", "panda_hand"]
+    close = lambda a, b: np.abs(a - b).max() <= TOL  # noqa: E731
+    assert close(ev.forward_kinematics(q, None), T_ref)
+    assert close(ev.forward_kinematics(q, frames=None), T_ref)
+    assert close(ev.forward_kinematics(q, None, None), T_ref)
+    assert close(ev.forward_kinematics(q=q), T_ref)
+    out = np.empty_like(T_ref)
+    assert ev.forward_kinematics(q, out=out) is out and close(out, T_ref)
+    idx = [robot.frame_index(f) for f in some]
+    assert close(ev.forward_kinematics(q, some), T_ref[idx])
+    assert close(ev.forward_kinematics(q, tuple(some)), T_ref[idx])
+    assert close(ev.jacobian(q, "panda_hand"), J_world)
+    assert close(ev.jacobian(q, frame="panda_hand"), J_world)
+    assert close(ev.jacobian(q, "panda_hand", reference="local_world_aligned"), J_lwa)
+    assert close(ev.jacobian(q, reference="local_world_aligned", frame="panda_hand"), J_lwa)
+    assert close(ev.jacobian(q, robot.frame_index("panda_hand"), "local_world_aligned"), J_lwa)
+    out = np.empty((6, robot.nv))
+    assert ev.jacobian(q, "panda_hand", "world", out) is out and close(out, J_world)
+    assert ev.jacobian(q, "panda_hand", out=out) is out and close(out, J_world)
+
+
+def _error(call):
+    """``(type, message)`` of what ``call`` raises; a wrong call's TypeError
+    without the function's name (the C path passes it to a method, the
+    Python path's closure has another name)."""
+    try:
+        call()
+    except TypeError as exc:
+        return TypeError, str(exc).split("() ", 1)[-1]
+    except Exception as exc:  # noqa: BLE001 - compared as they are
+        return type(exc), str(exc)
+    return None
+
+
+def test_bad_calls_raise_what_the_python_path_raises():
+    robot, tree, evs = load("tree_all_types")
+    q = _q(robot, tree, None, "uniform")
+    nan = q.copy()
+    nan[1] = np.nan
+    inf_batch = np.stack([q, q])
+    inf_batch[1, 0] = np.inf
+    zero_quaternion = q.copy()
+    quaternions = [j.q_slice for j in robot.joints if j.type in ("floating", "ball")]
+    assert quaternions
+    for s in quaternions:  # (qx qy qz qw) last in the joint's block
+        zero_quaternion[s.stop - 4:s.stop] = 0.0
+    frame = robot.frame_names[-1]
+    calls = {
+        "nan": lambda ev: ev.forward_kinematics(nan),
+        "inf_batch": lambda ev: ev.jacobian(inf_batch, frame),
+        "nan_jacobian": lambda ev: ev.jacobian(nan, frame, "local"),
+        "zero_quaternion": lambda ev: ev.forward_kinematics(zero_quaternion),
+        "wrong_length": lambda ev: ev.forward_kinematics(q[:-1]),
+        "wrong_length_batch": lambda ev: ev.jacobian(np.zeros((2, robot.nq + 1)), frame),
+        "scalar": lambda ev: ev.forward_kinematics(np.float64(1.0)),
+        "text": lambda ev: ev.forward_kinematics("q"),
+        "unknown_frame": lambda ev: ev.jacobian(q, "nope"),
+        "frame_index": lambda ev: ev.jacobian(q, 10_000),
+        "unhashable_frame": lambda ev: ev.jacobian(q, [frame]),
+        "bad_reference": lambda ev: ev.jacobian(q, frame, "body"),
+        "missing_frame": lambda ev: ev.jacobian(q),
+        "no_q": lambda ev: ev.forward_kinematics(),
+        "unknown_keyword": lambda ev: ev.forward_kinematics(q, frame=frame),
+        "twice": lambda ev: ev.jacobian(q, frame, frame=frame),
+        "too_many": lambda ev: ev.jacobian(q, frame, "world", None, 1),
+        "bad_out": lambda ev: ev.jacobian(q, frame, out=np.empty((5, 5))),
+    }
+    for label, call in calls.items():
+        got_c, got_python = _error(lambda: call(evs[True])), _error(lambda: call(evs[False]))
+        assert got_c is not None, label
+        assert got_c == got_python, (label, got_c, got_python)
+    assert _error(lambda: calls["nan"](evs[True]))[0] is InvalidInputError
+    assert _error(lambda: calls["unknown_frame"](evs[True]))[0] is FrameNotFoundError
+
+
+@needs_c
+def test_no_reference_leaks():
+    """Refcounts of what a call touches are unchanged after many calls of
+    every path through the C objects (a leak in _fastcall.c would show)."""
+    robot, tree, evs = load("panda")
+    ev = evs[True]
+    q, Q2, Q40 = (_q(robot, tree, B, "uniform") for B in (None, 2, 40))
+    nan = q.copy()
+    nan[0] = np.nan
+    frame, reference = "panda_hand", "local_world_aligned"
+
+    def calls():
+        ev.forward_kinematics(q)
+        ev.forward_kinematics(Q40)
+        ev.forward_kinematics(q, None, None)
+        ev.jacobian(q, frame, reference)
+        ev.jacobian(Q2, frame, reference=reference)
+        ev.jacobian(Q40, frame, reference)
+        ev.jacobian(q.tolist(), frame, reference)
+        for bad in (lambda: ev.forward_kinematics(nan), lambda: ev.jacobian(q, [frame])):
+            with pytest.raises((InvalidInputError, FrameNotFoundError)):
+                bad()
+
+    calls()  # plans built
+    watched = [q, Q2, Q40, nan, frame, reference, ev.forward_kinematics, ev.jacobian, ev._all,
+               ev._jacobian_kernels[(frame, reference)]]
+    before, none_before = [sys.getrefcount(x) for x in watched], sys.getrefcount(None)
+    rounds = 200
+    for _ in range(rounds):
+        calls()
+    after = [sys.getrefcount(x) for x in watched]
+    assert after == before
+    # None's count moves with everything else in the process; a leak of it per call would add >= rounds.
+    assert abs(sys.getrefcount(None) - none_before) < rounds
+
+
+@needs_c
+def test_the_c_objects_refuse_bad_arguments():
+    fc = _fastcall()
+    m = np.zeros((3, 36))
+    with pytest.raises(ValueError, match="m:"):
+        fc.Kernel(1, m.astype(np.float32), 1, (6, 1), 8, 8)
+    with pytest.raises(ValueError, match="m:"):
+        fc.Kernel(1, np.asfortranarray(np.zeros((3, 36)))[:, ::2], 1, (6, 1), 8, 8)
+    with pytest.raises(ValueError, match="address"):
+        fc.Kernel(0, m, 1, (6, 1), 8, 8)
+    with pytest.raises(ValueError, match="out_shape"):
+        fc.Kernel(1, m, 1, (6, -1), 8, 8)
+    with pytest.raises(TypeError):
+        fc.Kernel(1, [[0.0]], 1, (6, 1), 8, 8)
+    with pytest.raises(ValueError, match="Lean"):
+        fc.Lean({}, print, ("out",), 1, (None,))
+    with pytest.raises(ValueError, match="Lean"):
+        fc.Lean({}, 42, ("frames", "out"), 1, (None, None))
+    with pytest.raises(ValueError, match="names"):
+        fc.Lean({}, print, ("frames", 3), 1, (None, None))
