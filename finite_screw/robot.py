@@ -173,7 +173,25 @@ class Robot:
                 ev = NumpyEvaluator(self.model)
             cache[choice] = ev
         cache[backend] = ev
+        if backend == "auto":
+            self._bind_calls(ev)
         return ev
+
+    def _bind_calls(self, ev) -> None:
+        """Where the default backend's evaluator offers them (the compiled one
+        with its C call path: ``NumbaEvaluator.robot_calls``), this robot's
+        ``forward_kinematics`` and ``jacobian`` become C callables that run its
+        small calls without this method's Python frame, and pass every other
+        call on to the methods below, unchanged. Not for a subclass that
+        overrides them."""
+        cls = type(self)
+        if cls.forward_kinematics is not Robot.forward_kinematics or cls.jacobian is not Robot.jacobian:
+            return
+        calls = getattr(ev, "robot_calls", None)
+        if calls is None:
+            return
+        for name, call in calls(Robot.forward_kinematics.__get__(self), Robot.jacobian.__get__(self)).items():
+            object.__setattr__(self, name, call)  # frozen; shadows the method on this instance only
 
     def __getstate__(self):  # the evaluator cache is rebuilt after unpickling
         return {"model": self.model}

@@ -273,8 +273,114 @@ def test_the_c_objects_refuse_bad_arguments():
     with pytest.raises(TypeError):
         fc.Kernel(1, [[0.0]], 1, (6, 1), 8, 8)
     with pytest.raises(ValueError, match="Lean"):
-        fc.Lean({}, print, ("out",), 1, (None,))
+        fc.Lean({}, print, ("out",), 1, 1, (None,))
     with pytest.raises(ValueError, match="Lean"):
-        fc.Lean({}, 42, ("frames", "out"), 1, (None, None))
+        fc.Lean({}, 42, ("frames", "out"), 1, 2, (None, None))
+    with pytest.raises(ValueError, match="Lean"):
+        fc.Lean({}, print, ("frame", "reference", "out"), 2, 4, ("world", None))
+    with pytest.raises(ValueError, match="Lean"):
+        fc.Lean({}, print, ("frame", "reference", "out"), 1, 3, (None,))
     with pytest.raises(ValueError, match="names"):
-        fc.Lean({}, print, ("frames", 3), 1, (None, None))
+        fc.Lean({}, print, ("frames", 3), 1, 2, (None, None))
+
+
+# --------------------------------------------------------------------------
+# Robot's own entry: forward_kinematics / jacobian of the default backend
+
+
+def _robot_forms(robot, q):
+    """Every way of calling Robot.forward_kinematics / jacobian: ``{label: call(obj)}``,
+    ``obj`` the robot or, for the reference, ``None`` (the class's methods, unshadowed)."""
+    def on(obj, name):
+        return getattr(robot, name) if obj is not None else getattr(Robot, name).__get__(robot)
+
+    f, R = "panda_hand", "local_world_aligned"
+    return {
+        "fk": lambda o: on(o, "forward_kinematics")(q),
+        "fk_frames": lambda o: on(o, "forward_kinematics")(q, ["panda_hand", "panda_link2"]),
+        "fk_frames_none_kw": lambda o: on(o, "forward_kinematics")(q, frames=None),
+        "fk_auto": lambda o: on(o, "forward_kinematics")(q, backend="auto"),
+        "fk_numpy": lambda o: on(o, "forward_kinematics")(q, backend="numpy"),
+        "fk_out": lambda o: on(o, "forward_kinematics")(q, out=np.empty((len(robot.frame_names), 4, 4))),
+        "fk_q_kw": lambda o: on(o, "forward_kinematics")(q=q),
+        "jac": lambda o: on(o, "jacobian")(q, f),
+        "jac_ref": lambda o: on(o, "jacobian")(q, f, R),
+        "jac_ref_kw": lambda o: on(o, "jacobian")(q, f, reference=R),
+        "jac_all_kw": lambda o: on(o, "jacobian")(reference=R, frame=f, q=q, backend="auto"),
+        "jac_numba": lambda o: on(o, "jacobian")(q, f, R, backend="numba"),
+        "jac_out": lambda o: on(o, "jacobian")(q, f, out=np.empty((6, robot.nv))),
+        "batch": lambda o: on(o, "jacobian")(np.stack([q, q]), f, R),
+        # wrong calls: the same TypeError / typed error as the method
+        "fk_positional_backend": lambda o: on(o, "forward_kinematics")(q, None, "auto"),
+        "jac_positional_backend": lambda o: on(o, "jacobian")(q, f, R, "auto"),
+        "jac_bad_backend": lambda o: on(o, "jacobian")(q, f, backend="torch"),
+        "jac_unknown_kw": lambda o: on(o, "jacobian")(q, f, refrence=R),
+        "jac_unknown_frame": lambda o: on(o, "jacobian")(q, "nope"),
+        "jac_nan": lambda o: on(o, "jacobian")(np.full(robot.nq, np.nan), f),
+        "fk_nan": lambda o: on(o, "forward_kinematics")(np.full(robot.nq, np.nan)),
+    }
+
+
+def _outcome(call):
+    try:
+        return "ok", call()
+    except Exception as exc:  # noqa: BLE001 - compared as they are
+        return type(exc), str(exc)
+
+
+def test_robot_calls_behave_as_the_methods():
+    robot = Robot.from_urdf(robots.urdf_path("panda"))
+    q = _q(robot, read_tree(robots.urdf_path("panda").read_text()), None, "uniform")
+    robot.forward_kinematics(q)  # binds backend="auto"
+    built = _fastcall() is not None
+    assert ("forward_kinematics" in robot.__dict__) is built and ("jacobian" in robot.__dict__) is built
+    for label, call in _robot_forms(robot, q).items():
+        got, want = _outcome(lambda: call(robot)), _outcome(lambda: call(None))
+        assert got[0] == want[0], (label, got, want)
+        if got[0] == "ok":
+            assert np.abs(got[1] - want[1]).max() <= TOL, label
+        else:
+            assert got[1] == want[1], label
+
+
+def test_robot_calls_agree_with_numpy_and_survive_pickling():
+    import pickle
+
+    robot = Robot.from_urdf(robots.urdf_path("panda"))
+    Q = _q(robot, read_tree(robots.urdf_path("panda").read_text()), 3, "special")
+    for r in (robot, pickle.loads(pickle.dumps(robot))):
+        for q in (Q[0], Q[:1], Q):
+            assert np.abs(r.forward_kinematics(q) - r.forward_kinematics(q, backend="numpy")).max() <= TOL
+            for reference in REFERENCES:
+                J = r.jacobian(q, "panda_link5", reference)
+                assert np.abs(J - r.jacobian(q, "panda_link5", reference, backend="numpy")).max() <= TOL
+    assert "jacobian" not in pickle.loads(pickle.dumps(robot)).__dict__  # rebound on first use
+
+
+def test_a_subclass_keeps_its_overrides():
+    class Logged(Robot):
+        def jacobian(self, q, frame, reference="world", *, backend="auto", out=None):
+            self.seen.append(frame)
+            return super().jacobian(q, frame, reference, backend=backend, out=out)
+
+    robot = Logged.from_urdf(robots.urdf_path("panda"))
+    object.__setattr__(robot, "seen", [])
+    q = np.zeros(robot.nq)
+    robot.forward_kinematics(q)
+    robot.jacobian(q, "panda_hand")
+    robot.jacobian(q, "panda_hand")
+    assert robot.seen == ["panda_hand", "panda_hand"]
+    assert "jacobian" not in robot.__dict__ and "forward_kinematics" not in robot.__dict__
+
+
+def test_robot_calls_introspect_as_the_methods():
+    """``help()``, ``inspect.signature`` and ``iter_chunks`` (which reads ``__self__``) see the methods."""
+    import inspect
+
+    robot = Robot.from_urdf(robots.urdf_path("panda"))
+    robot.forward_kinematics(np.zeros(robot.nq))
+    for name in ("forward_kinematics", "jacobian"):
+        call, method = getattr(robot, name), getattr(Robot, name).__get__(robot)
+        assert call.__self__ is robot
+        assert call.__doc__ == method.__doc__ and call.__name__ == method.__name__
+        assert inspect.signature(call) == inspect.signature(method)

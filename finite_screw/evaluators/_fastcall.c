@@ -160,15 +160,17 @@ static PyTypeObject KernelType = {
 
 /* ------------------------------------------------------------------ Lean
 
-   Lean(kernels, general, names, n_key, defaults): a callable with the
-   signature general(q, *names) whose first n_key parameters after q pick a
-   Kernel from the dict kernels (the value itself as the key if n_key is 1,
-   else the tuple of the values), and whose last parameter is out. A call
-   with out None whose key is in kernels, and whose Kernel returns a result,
-   returns it; every other call (another key, out=, an unhashable key, bad
-   input, a wrong call) is passed on to general as it came, which does all
-   the checking. defaults: one per name (the first len(names) - len(defaults)
-   names have none). kernels may be filled later (under the GIL). */
+   Lean(kernels, general, names, n_key, n_positional, defaults): a callable
+   with the signature general(q, *names) (the first n_positional names may
+   be passed by position, all by keyword) whose first n_key parameters after
+   q pick a Kernel from the dict kernels (the value itself as the key if
+   n_key is 1, else the tuple of the values). A call whose other parameters
+   are all their defaults (out=None, say), whose key is in kernels and whose
+   Kernel returns a result, returns it; every other call (another key, out=,
+   an unhashable key, bad input, a wrong call) is passed on to general as it
+   came, which does all the checking. defaults: one per name (the first
+   len(names) - len(defaults) names have none, and are key names). kernels
+   may be filled later (under the GIL). */
 
 #define MAX_NAMES 8
 
@@ -179,7 +181,7 @@ typedef struct {
     PyObject *general;
     PyObject *names;      /* a tuple of str */
     PyObject *defaults;   /* a tuple, for the last names */
-    Py_ssize_t n_key;
+    Py_ssize_t n_key, n_positional;
 } Lean;
 
 static PyObject *
@@ -189,7 +191,7 @@ Lean_vectorcall(PyObject *self_, PyObject *const *args, size_t nargsf, PyObject 
     Py_ssize_t nargs = PyVectorcall_NARGS(nargsf);
     Py_ssize_t n = PyTuple_GET_SIZE(self->names), n_required = n - PyTuple_GET_SIZE(self->defaults);
     PyObject *values[MAX_NAMES] = {NULL};
-    if (nargs < 1 || nargs - 1 > n) goto general;
+    if (nargs < 1 || nargs - 1 > self->n_positional) goto general;
     for (Py_ssize_t i = 0; i < nargs - 1; i++) values[i] = args[1 + i];
     if (kwnames != NULL) {
         for (Py_ssize_t k = 0; k < PyTuple_GET_SIZE(kwnames); k++) {
@@ -209,7 +211,14 @@ Lean_vectorcall(PyObject *self_, PyObject *const *args, size_t nargsf, PyObject 
             values[i] = PyTuple_GET_ITEM(self->defaults, i - n_required);
         }
     }
-    if (values[n - 1] != Py_None) goto general;  /* out= */
+    for (Py_ssize_t i = self->n_key; i < n; i++) {  /* out=None, backend="auto", ... */
+        PyObject *d = PyTuple_GET_ITEM(self->defaults, i - n_required);
+        if (values[i] != d) {
+            int same = PyObject_RichCompareBool(values[i], d, Py_EQ);
+            if (same < 0) PyErr_Clear();
+            if (same != 1) goto general;
+        }
+    }
     PyObject *kernel;
     if (self->n_key == 1) {
         kernel = PyDict_GetItemWithError(self->kernels, values[0]);  /* borrowed */
@@ -240,17 +249,18 @@ general:
 static PyObject *
 Lean_new(PyTypeObject *type, PyObject *args, PyObject *kw)
 {
-    static char *names_[] = {"kernels", "general", "names", "n_key", "defaults", NULL};
+    static char *names_[] = {"kernels", "general", "names", "n_key", "n_positional", "defaults", NULL};
     PyObject *kernels, *general, *names, *defaults;
-    Py_ssize_t n_key;
-    if (!PyArg_ParseTupleAndKeywords(args, kw, "O!OO!nO!", names_, &PyDict_Type, &kernels, &general,
-                                     &PyTuple_Type, &names, &n_key, &PyTuple_Type, &defaults))
+    Py_ssize_t n_key, n_positional;
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "O!OO!nnO!", names_, &PyDict_Type, &kernels, &general,
+                                     &PyTuple_Type, &names, &n_key, &n_positional, &PyTuple_Type, &defaults))
         return NULL;
     Py_ssize_t n = PyTuple_GET_SIZE(names);
     if (!PyCallable_Check(general) || n < 1 || n > MAX_NAMES || n_key < 1 || n_key >= n
-        || PyTuple_GET_SIZE(defaults) > n || PyTuple_GET_SIZE(defaults) < 1) {
-        PyErr_SetString(PyExc_ValueError, "Lean: expected a callable general, 1 <= n_key < len(names) <= 8 "
-                                          "and a default for out at least");
+        || n_positional < 0 || n_positional > n || PyTuple_GET_SIZE(defaults) > n
+        || PyTuple_GET_SIZE(defaults) < n - n_key) {
+        PyErr_SetString(PyExc_ValueError, "Lean: expected a callable general, 1 <= n_key < len(names) <= 8, "
+                                          "0 <= n_positional <= len(names), and a default for every non-key name");
         return NULL;
     }
     for (Py_ssize_t i = 0; i < n; i++) {
@@ -267,6 +277,7 @@ Lean_new(PyTypeObject *type, PyObject *args, PyObject *kw)
     Py_INCREF(names); self->names = names;
     Py_INCREF(defaults); self->defaults = defaults;
     self->n_key = n_key;
+    self->n_positional = n_positional;
     return (PyObject *)self;
 }
 
@@ -296,6 +307,43 @@ Lean_dealloc(Lean *self)
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
+/* A Lean stands in for general: what it lacks (__self__, __name__, ...) is
+   general's, and its __doc__ and __wrapped__ (what inspect.signature and
+   help() read) are general's too. */
+static PyObject *
+Lean_getattro(PyObject *self, PyObject *name)
+{
+    PyObject *found = PyObject_GenericGetAttr(self, name);
+    if (found != NULL || !PyErr_ExceptionMatches(PyExc_AttributeError)) return found;
+    PyErr_Clear();
+    return PyObject_GetAttr(((Lean *)self)->general, name);
+}
+
+static PyObject *
+Lean_get_doc(Lean *self, void *closure)
+{
+    return PyObject_GetAttrString(self->general, "__doc__");
+}
+
+static PyObject *
+Lean_get_wrapped(Lean *self, void *closure)
+{
+    Py_INCREF(self->general);
+    return self->general;
+}
+
+static PyObject *
+Lean_repr(Lean *self)
+{
+    return PyUnicode_FromFormat("<C call path of %R>", self->general);
+}
+
+static PyGetSetDef Lean_getset[] = {
+    {"__doc__", (getter)Lean_get_doc, NULL, NULL, NULL},
+    {"__wrapped__", (getter)Lean_get_wrapped, NULL, NULL, NULL},
+    {NULL, NULL, NULL, NULL, NULL},
+};
+
 static PyTypeObject LeanType = {
     PyVarObject_HEAD_INIT(NULL, 0)
     .tp_name = "finite_screw.evaluators._fastcall.Lean",
@@ -307,7 +355,9 @@ static PyTypeObject LeanType = {
     .tp_traverse = (traverseproc)Lean_traverse,
     .tp_clear = (inquiry)Lean_clear,
     .tp_dealloc = (destructor)Lean_dealloc,
-    .tp_doc = "Lean(kernels, general, names, n_key, defaults)",
+    .tp_getattro = Lean_getattro,
+    .tp_getset = Lean_getset,
+    .tp_repr = (reprfunc)Lean_repr,
 };
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_fastcall",

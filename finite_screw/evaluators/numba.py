@@ -60,8 +60,9 @@ paying off, and the switch that turns it off for that row:
   configuration ``(nq,)`` or a small batch in C, and ``Lean`` is
   ``forward_kinematics`` / ``jacobian`` themselves, picking the Kernel of
   the call's frame and reference, and passing every other call to the
-  Python methods. For one configuration, numba's dispatch and the Python
-  around it cost more than the kinematics.
+  Python methods (``robot_calls``: the same for a Robot's own methods, so
+  that its layer adds no Python frame either). For one configuration,
+  numba's dispatch and the Python around it cost more than the kinematics.
 
 What went, because the same bench (alternating repeats, panda, on the
 shared development machine) showed no 15% gain: calling the compiled entry
@@ -1110,7 +1111,7 @@ class NumbaEvaluator:
         with the C call path, a ``_fastcall.Lean`` (the same in C)."""
         lean, general = self._lean("fk", self._all, self._shape_all, self._lean_fk), self._forward_kinematics
         if self.fastcall:
-            return _fastcall.Lean({None: lean}, general, ("frames", "out"), 1, (None, None))
+            return _fastcall.Lean({None: lean}, general, ("frames", "out"), 1, 2, (None, None))
 
         def forward_kinematics(q, frames=None, out=None):
             if out is None and frames is None:
@@ -1120,6 +1121,23 @@ class NumbaEvaluator:
             return general(q, frames, out)
 
         return forward_kinematics
+
+    def robot_calls(self, forward_kinematics, jacobian) -> dict:
+        """``Robot.forward_kinematics`` and ``Robot.jacobian`` for a robot whose
+        ``backend="auto"`` is this evaluator, as C callables (``_fastcall.Lean``):
+        the lean calls, with the Robot methods' signatures, and every other
+        call (another backend, ``out=``, a frame subset, a wrong call) passed
+        on to the given bound methods. Empty without the C call path. One
+        Python frame fewer per call: at one configuration, a fifth of the time."""
+        if not self.fastcall:
+            return {}
+        return {
+            "forward_kinematics": _fastcall.Lean({None: self._lean("fk", self._all, self._shape_all, self._lean_fk)},
+                                                 forward_kinematics, ("frames", "backend", "out"), 1, 1,
+                                                 (None, "auto", None)),
+            "jacobian": _fastcall.Lean(self._jacobian_kernels, jacobian, ("frame", "reference", "backend", "out"),
+                                       2, 2, ("world", "auto", None)),
+        }
 
     def _forward_kinematics(self, q, frames=None, out=None) -> np.ndarray:
         """FK of any batch; a frame subset through its own plan."""
@@ -1205,7 +1223,7 @@ class NumbaEvaluator:
             return general(q, m, out)
 
         if self.fastcall:  # the same in C; what it does not take, it passes on to the closure
-            return _fastcall.Lean(self._jacobian_kernels, jacobian, ("frame", "reference", "out"), 2, ("world", None))
+            return _fastcall.Lean(self._jacobian_kernels, jacobian, ("frame", "reference", "out"), 2, 3, ("world", None))
         return jacobian
 
     def _jacobian(self, q, m, out=None) -> np.ndarray:
