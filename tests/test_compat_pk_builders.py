@@ -164,8 +164,6 @@ def test_sdf_chain_against_hand_products():
         fpk.build_chain_from_sdf(b"arm.sdf")
 
 
-@pytest.mark.xfail(strict=True, reason="finite_screw.io.sdf does not read <limit><velocity>/<effort> yet "
-                                       "(Joint.velocity/effort stay None)")
 def test_sdf_velocity_and_effort_limits():
     pytest.importorskip("finite_screw.io.sdf")
     chain = fpk.build_chain_from_sdf(SDF)

@@ -174,3 +174,41 @@ def test_from_file_picks_sdf(tmp_path):
     path = tmp_path / "m.sdf"
     path.write_text(MODEL)
     assert Robot.from_file(path).joint_names[0] == "j1"
+
+
+RATES_SDF = f"""<sdf version="1.9"><model name="m"><link name="a">{INERTIAL}</link>
+<link name="b">{INERTIAL}</link><link name="c">{INERTIAL}</link><link name="d">{INERTIAL}</link>
+<joint name="j" type="revolute"><parent>a</parent><child>b</child><axis><xyz>0 0 1</xyz>
+<limit><lower>-1</lower><upper>1</upper><velocity>2.5</velocity><effort>40</effort></limit></axis></joint>
+<joint name="k" type="prismatic"><parent>b</parent><child>c</child><axis><xyz>1 0 0</xyz>
+<limit><lower>0</lower><upper>0.2</upper><velocity>-1</velocity><effort>-1</effort></limit></axis></joint>
+<joint name="u" type="universal"><parent>c</parent><child>d</child>
+<axis><xyz>0 0 1</xyz><limit><velocity>1.5</velocity></limit></axis>
+<axis2><xyz>0 1 0</xyz><limit><effort>7</effort></limit></axis2></joint></model></sdf>"""
+
+
+def test_velocity_and_effort_limits():
+    """``<limit><velocity>/<effort>`` per axis; SDFormat's -1 (any negative) means none."""
+    tree = parse_sdf(RATES_SDF)
+    got = {j.name: (j.velocity, j.effort) for j in tree.joints if j.type != "fixed"}
+    assert got == {"j": (2.5, 40.0), "k": (None, None), "u": (1.5, None), "u::axis2": (None, 7.0)}
+    robot = Robot.from_sdf(RATES_SDF)
+    assert [(j.name, j.velocity, j.effort) for j in robot.joints][:2] == [("j", 2.5, 40.0), ("k", None, None)]
+
+
+@needs_drake
+def test_velocity_limits_agree_with_drake():
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModelsFromString(RATES_SDF, "sdf")
+    plant.Finalize()
+    tree = parse_sdf(RATES_SDF)
+    for name in ("j", "k"):
+        drake_v = plant.GetJointByName(name).velocity_upper_limits()[0]
+        ours = tree.joint(name).velocity
+        assert (ours if ours is not None else math.inf) == drake_v, name
+
+
+def test_bad_velocity_limit_names_the_line():
+    text = RATES_SDF.replace("<velocity>2.5</velocity>", "\n<velocity>fast</velocity>")
+    with pytest.raises(SDFError, match=r"<string>:\d+: <velocity>"):
+        parse_sdf(text)

@@ -22,7 +22,8 @@ Frames (SDFormat 1.7+ semantics):
   ``<use_parent_model_frame>true`` expresses the axis in the model frame.
 
 Joints: ``revolute`` (``<limit>`` lower/upper; SDFormat's default limits of
-``+-1e16`` mean unlimited), ``continuous``, ``prismatic``, ``fixed``,
+``+-1e16`` mean unlimited; ``<velocity>`` and ``<effort>``, whose default
+-1, as any negative value, means none), ``continuous``, ``prismatic``, ``fixed``,
 ``ball`` (the ball kind: ``q = [qx qy qz qw]`` turns the child about the
 joint frame's origin, in the joint frame's axes; a hidden node
 ``<child>/<name>`` carries the joint frame when its axes are not the
@@ -232,9 +233,10 @@ class _Reader:
             frame = me if upm is not None and (upm.text or "").strip() in ("true", "1") else joint_frame
         return self.world_pose(frame, xyz)[:3, :3] @ (v / n), a
 
-    def limits(self, axis_el) -> tuple[float, float]:
+    def limits(self, axis_el) -> tuple[float, float, float | None, float | None]:
+        """``(lower, upper, velocity, effort)`` of an axis' ``<limit>``."""
         lim = axis_el.find("limit")
-        lo, hi = -math.inf, math.inf
+        lo, hi, rates = -math.inf, math.inf, {"velocity": None, "effort": None}
         if lim is not None:
             for tag in ("lower", "upper"):
                 e = lim.find(tag)
@@ -242,7 +244,12 @@ class _Reader:
                     v = _xml.number((e.text or "").strip(), _xml.where(e, self.label), SDFError, allow_inf=True)
                     if abs(v) < _UNLIMITED:
                         lo, hi = (v, hi) if tag == "lower" else (lo, v)
-        return lo, hi
+            for tag in rates:
+                e = lim.find(tag)
+                if e is not None:
+                    v = _xml.number((e.text or "").strip(), _xml.where(e, self.label), SDFError, allow_inf=True)
+                    rates[tag] = v if 0 <= v < math.inf else None
+        return lo, hi, rates["velocity"], rates["effort"]
 
 
 def _source(source):
@@ -363,8 +370,8 @@ def parse_sdf(source: str | bytes | os.PathLike, model: str | None = None) -> Ki
                 for k, tag in enumerate(axes):
                     a_world, a_el = r.axis(el, tag, scope, me, jname)
                     a_child = T_child[:3, :3].T @ a_world
-                    lo, hi = r.limits(a_el) if jtype in ("revolute", "prismatic", "revolute2", "universal") \
-                        else (-math.inf, math.inf)
+                    lo, hi, velocity, effort = r.limits(a_el) \
+                        if jtype in ("revolute", "prismatic", "revolute2", "universal") else (-math.inf, math.inf, None, None)
                     kind = "prismatic" if jtype == "prismatic" else ("revolute" if math.isfinite(lo) or
                                                                      math.isfinite(hi) else "continuous")
                     last = k == len(axes) - 1
@@ -373,8 +380,8 @@ def parse_sdf(source: str | bytes | os.PathLike, model: str | None = None) -> Ki
                     links.append(node)
                     if not last:
                         roles[node] = "hidden"
-                    joints.append(Joint(name, kind, up, node, frozen(prev), frozen(a_child), lo, hi, None, None, None,
-                                        point=frozen(point)))
+                    joints.append(Joint(name, kind, up, node, frozen(prev), frozen(a_child), lo, hi, velocity, effort,
+                                        None, point=frozen(point)))
                     up, prev = node, np.eye(4)
         stack.extend(reversed(children.get(link, [])))
     if len(done) - 1 < len(r.links):
