@@ -51,4 +51,4 @@ bench: $(STAMP)
 	$(PY) -m finite_screw.validation.summarize
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build *.egg-info finite_screw/evaluators/_fastcall*.so
