@@ -34,7 +34,7 @@ import numpy as np
 
 from .model import ONE_DOF, Model
 
-__all__ = ["FKGrad", "PARALLEL_MIN_BATCH"]
+__all__ = ["FKGrad", "PARALLEL_MIN_BATCH", "gradient_rows", "stacked_gradient_rows"]
 
 #: The compiled backward runs on numba's threads from this batch size up, on
 #: the calling thread below: in a forward + backward pass at batch 1000 on
@@ -68,13 +68,17 @@ class FKGrad:
 
     # ------------------------------------------------------------------ compiled
 
-    def vjp_compiled(self, T_all: np.ndarray, G: np.ndarray, out_nodes: np.ndarray) -> np.ndarray:
-        """``dL/dq (B, nq)``; ``T_all (B, N, 4, 4)`` float64, ``G (B, n, 4, 4)``
-        the gradient of the poses of ``out_nodes``."""
+    def vjp_compiled(self, T_all: np.ndarray, G_rows: np.ndarray, first_row: np.ndarray, row_step: np.ndarray,
+                     out_nodes: np.ndarray) -> np.ndarray:
+        """``dL/dq (B, nq)``; ``T_all (B, N, 4, 4)`` float64; the gradient of
+        the pose of ``out_nodes[m]`` at configuration ``b`` is
+        ``G_rows[first_row[m] + b * row_step[m]]`` (``G_rows (R, 4, 4)``
+        float64, any strides): a step of 0 is a gradient broadcast over the
+        batch (that of a ``.sum()``), stored once (``gradient_rows``)."""
         kernel = _compiled_kernel()
-        # G as it comes (often a broadcast, stride 0: copying it would cost as much as the pass).
-        args = (np.ascontiguousarray(T_all, dtype=np.float64), np.asarray(G, dtype=np.float64),
-                out_nodes, self.parent, self.q_index, self.mult, self.xi_local, self.nq)
+        args = (np.ascontiguousarray(T_all, dtype=np.float64), G_rows, np.asarray(first_row, dtype=np.int64),
+                np.asarray(row_step, dtype=np.int64), out_nodes, self.parent, self.q_index, self.mult,
+                self.xi_local, self.nq)
         if T_all.shape[0] >= PARALLEL_MIN_BATCH:
             return kernel(*args)
         import numba
@@ -123,6 +127,40 @@ class FKGrad:
         return per_node @ to_q
 
 
+def gradient_rows(grads) -> tuple:
+    """Output poses' gradients, one ``(B, 4, 4)`` tensor each, as
+    :meth:`FKGrad.vjp_compiled` takes them: ``(G_rows, first_row, row_step)``.
+    A gradient broadcast over the batch (stride 0: that of a ``.sum()``) is
+    one row; stacking the gradients into ``(B, n, 4, 4)`` instead cost a
+    third of a forward + backward pass at batch 1000 (panda). RuntimeError
+    for a batched (vmap) gradient, which numpy cannot take."""
+    import torch
+
+    parts, first_row, row_step, r = [], [], [], 0
+    for g in grads:
+        once = g.shape[0] == 1 or g.stride(0) == 0
+        parts.append(g[:1] if once else g)
+        first_row.append(r)
+        row_step.append(0 if once else 1)
+        r += parts[-1].shape[0]
+    rows = parts[0] if len(parts) == 1 else torch.cat(parts)
+    return rows.detach().to(torch.float64).numpy(), first_row, row_step
+
+
+def stacked_gradient_rows(G) -> tuple:
+    """``G (B, n, 4, 4)``, the gradient of ``n`` output poses, as
+    ``(G_rows, first_row, row_step)`` (:meth:`FKGrad.vjp_compiled`), not
+    copied where its strides allow."""
+    import torch
+
+    B, n = G.shape[:2]
+    if B == 1 or G.stride(0) == 0:  # broadcast over the batch
+        rows, step = G[0], 0
+    else:
+        rows, step = G.reshape(B * n, 4, 4), n
+    return rows.detach().to(torch.float64).numpy(), list(range(n)), [step] * n
+
+
 _KERNEL = None
 _prange = range  # numba.prange once the kernel is compiled
 
@@ -140,10 +178,11 @@ def _compiled_kernel():
     return _KERNEL
 
 
-def _fk_vjp(T, G, out_nodes, parent, q_index, mult, xi_local, nq):  # pragma: no cover - compiled
-    """``dL/dq (B, nq)`` from all poses ``T (B, N, 4, 4)`` and ``G (B, n, 4, 4)``,
-    the gradient of the ``n`` output nodes ``out_nodes``. ``q_index[k] < 0``:
-    node k has no 1-DoF joint."""
+def _fk_vjp(T, G_rows, first_row, row_step, out_nodes, parent, q_index, mult, xi_local,
+            nq):  # pragma: no cover - compiled
+    """``dL/dq (B, nq)`` from all poses ``T (B, N, 4, 4)`` and the gradient
+    ``G_rows[first_row[m] + b * row_step[m]]`` of output node ``out_nodes[m]``
+    at configuration ``b``. ``q_index[k] < 0``: node k has no 1-DoF joint."""
     B, N = T.shape[0], T.shape[1]
     n = out_nodes.shape[0]
     grad = np.zeros((B, nq))
@@ -154,7 +193,7 @@ def _fk_vjp(T, G, out_nodes, parent, q_index, mult, xi_local, nq):  # pragma: no
             S[:] = 0.0
             for m in range(n):
                 f = out_nodes[m]
-                g = G[b, m]
+                g = G_rows[first_row[m] + b * row_step[m]]
                 t = T[b, f]
                 # A_ij = sum_k G_ik T_jk; only the antisymmetric part of A[:3, :3]
                 # and A[:3, 3] = G[:3, 3] (T's last row is (0, 0, 0, 1)) are needed.

@@ -57,6 +57,7 @@ except ImportError:  # pragma: no cover - exercised only without torch
     ) from None
 
 from .errors import InvalidInputError
+from ._torch_grad import gradient_rows, stacked_gradient_rows
 from .evaluators.torch import TorchModel
 from .model import FIXED, ONE_DOF, Model, check_reference
 from .settings import numba_available
@@ -204,13 +205,30 @@ class TorchRobot:
         batch = q.shape[:-1]
         qf = _flat(q)
         if self._takes_fast_path(qf):
-            T = _FastFK.apply(qf, self, idx) if torch.is_grad_enabled() and qf.requires_grad \
+            T = _FastFK.apply(qf, self, idx, False) if torch.is_grad_enabled() and qf.requires_grad \
                 else self._compiled_poses(qf, idx)
             return T.reshape(batch + T.shape[1:])
         T = self._tm.poses(qf.t(), nodes)  # (K, B, 4, 4), each frame contiguous
         # A view of the frame-major result (as the pytorch-kinematics drop-in
         # wants it): a copy would cost a third more.
         return T.transpose(0, 1).reshape(batch + (T.shape[0], 4, 4))
+
+    def frame_poses(self, q, frames=None) -> tuple:
+        """``forward_kinematics(q, frames)`` as one tensor ``(..., 4, 4)`` per
+        frame (what the pytorch-kinematics drop-in returns). On the fast path
+        each frame is its own output of the compiled FK, so the backward takes
+        the frames' gradients as they come: one broadcast over the batch (that
+        of a ``.sum()``) is read once, and a frame without one costs nothing.
+        The tensors may be views of one storage: not modifiable in place."""
+        idx, _ = self._nodes(frames)
+        q = self.check_q(q)
+        qf = _flat(q)
+        if self._takes_fast_path(qf) and torch.is_grad_enabled() and qf.requires_grad:
+            poses = _FastFK.apply(qf, self, idx, True)
+            return poses if q.ndim == 2 else tuple(T.reshape(q.shape[:-1] + (4, 4)) for T in poses)
+        # One unbind: its backward stacks the gradients once, where K
+        # selects would each scatter into a zero (..., K, 4, 4) gradient.
+        return self.forward_kinematics(q, idx).unbind(-3)
 
     def finite_screws(self, q) -> torch.Tensor:
         """Each frame's finite displacement from its home pose, homogeneous
@@ -309,37 +327,54 @@ class TorchRobot:
 
 
 class _FastFK(torch.autograd.Function):
-    """The compiled FK, ``q (B, nq) -> T (B, K, 4, 4)``, with the exact
-    backward of ``_torch_grad.py``."""
+    """The compiled FK, ``q (B, nq) -> T (B, K, 4, 4)`` (``split``: a tuple of
+    ``K`` tensors ``(B, 4, 4)``, one per frame), with the exact backward of
+    ``_torch_grad.py``."""
 
     @staticmethod
-    def forward(ctx, q, tr, frames):
+    def forward(ctx, q, tr, frames, split):
         q64 = _numpy64(q)
         # The backward needs every node's pose (the joints' screws), not only the frames'.
         T_all = tr.robot.forward_kinematics(q64, backend="numba")
-        T = T_all if frames == tr._all_frames else T_all[:, list(frames)]
-        ctx.T_all, ctx.frames, ctx.tr = T_all, frames, tr
+        ctx.T_all, ctx.frames, ctx.tr, ctx.split = T_all, frames, tr, split
         ctx.save_for_backward(q)
-        return torch.from_numpy(np.ascontiguousarray(T)).to(tr.dtype)
+        ctx.set_materialize_grads(False)  # a frame nobody used gets None, not a zero (B, 4, 4)
+        T = torch.from_numpy(T_all).to(tr.dtype)
+        if split:
+            return T.unbind(1) if frames == tr._all_frames else tuple(T[:, f] for f in frames)
+        return T if frames == tr._all_frames else T[:, list(frames)]
 
     @staticmethod
-    def backward(ctx, G):
-        tr, frames = ctx.tr, ctx.frames
-        grad = tr._fast_grad
-        nodes = tuple(tr._frame_node[f] for f in frames)
+    def backward(ctx, *grads):
+        tr, grad = ctx.tr, ctx.tr._fast_grad
+        # The outputs with a gradient: (m, G_m), G_m (B, 4, 4) or, unsplit, (B, K, 4, 4).
+        used = [(m, G) for m, G in enumerate(grads) if G is not None]
+        if ctx.split:
+            nodes = tuple(tr._frame_node[ctx.frames[m]] for m, _ in used)
+        else:
+            nodes = tuple(tr._frame_node[f] for f in ctx.frames)
+        none = (None, None, None, None)
+        if not used:
+            return none
         if torch.is_grad_enabled():
             # create_graph=True: the gradient must be differentiable in q, so the
             # poses come from the plain path (a function of q), not from numpy.
             (q,) = ctx.saved_tensors
             T_all = tr._tm.poses(q.t(), tr._all_nodes).transpose(0, 1)
-            return grad.vjp_torch(T_all, G, nodes), None, None
+            return (grad.vjp_torch(T_all, _stacked(used, ctx.split), nodes),) + none[1:]
         try:
-            G64 = G.detach().cpu().numpy()
+            rows = gradient_rows([G for _, G in used]) if ctx.split else stacked_gradient_rows(used[0][1])
         except RuntimeError:
             # A batched G (vmap, autograd.functional.jacobian(vectorize=True)): numpy cannot take it.
-            return grad.vjp_torch(torch.from_numpy(ctx.T_all), G, nodes).to(tr.dtype), None, None
-        g = grad.vjp_compiled(ctx.T_all, G64, np.asarray(nodes, dtype=np.int64))
-        return torch.from_numpy(g).to(tr.dtype), None, None
+            G = _stacked(used, ctx.split)
+            return (grad.vjp_torch(torch.from_numpy(ctx.T_all), G, nodes).to(tr.dtype),) + none[1:]
+        g = grad.vjp_compiled(ctx.T_all, *rows, np.asarray(nodes, dtype=np.int64))
+        return (torch.from_numpy(g).to(tr.dtype),) + none[1:]
+
+
+def _stacked(used, split: bool) -> torch.Tensor:
+    """The used outputs' gradients as one ``(B, n, 4, 4)`` tensor."""
+    return torch.stack([G for _, G in used], 1) if split else used[0][1]
 
 
 def _numpy64(q: torch.Tensor) -> np.ndarray:

@@ -241,3 +241,56 @@ def test_vectorized_jacobian_of_fast_fk_matches_plain_path():
     dT = [torch.autograd.functional.jacobian(lambda x, tr=tr: tr.forward_kinematics(x)[idx], q, vectorize=True)
           for tr in (fast, plain)]
     assert float((dT[0] - dT[1]).abs().max()) < 1e-10
+
+
+def test_frame_poses_gradients_as_they_come():
+    """``frame_poses`` on the fast path (one output per frame): a frame
+    without a gradient, one broadcast over the batch (a ``.sum()``) and
+    dense ones. dL/dq == central differences of L over 4x4 matrix products,
+    == the plain path's; and with create_graph the second derivative == the
+    plain path's."""
+    fast, plain = pair("pr2")
+    robot, names = model("pr2"), model("pr2").frame_names
+    Q = configs("pr2", (4,), "uniform", seed=9)
+    frames = [names[-1], names[-3], names[len(names) // 2], names[3]]  # names[3]: no gradient
+    W = torch.as_tensor(np.random.default_rng(10).normal(size=(4, 4, 4)))
+
+    def loss(poses):
+        return (W * poses[0]).sum() + poses[1].sum() + (poses[2][..., :3, 3] ** 2).sum()
+
+    grads = []
+    for tr in (fast, plain):
+        q = torch.tensor(Q, requires_grad=True)
+        poses = tr.frame_poses(q, frames)
+        assert len(poses) == len(frames) and all(T.shape == (4, 4, 4) for T in poses)
+        assert ("_FastFKBackward" in grad_fn_names(poses[0])) == (tr is fast)
+        grads.append(torch.autograd.grad(loss(poses), q)[0])
+    assert float((grads[0] - grads[1]).abs().max()) < 1e-10
+
+    def numeric(n, qn):  # configuration n's term of the loss, over reference_fk
+        ref = reference_fk(robot, tree("pr2"), qn, mimic=True)
+        return float((W[n].numpy() * ref[frames[0]]).sum() + ref[frames[1]].sum() + (ref[frames[2]][:3, 3] ** 2).sum())
+
+    for n in range(2):
+        fd = np.array([(numeric(n, Q[n] + FD_STEP * e) - numeric(n, Q[n] - FD_STEP * e)) / (2 * FD_STEP)
+                       for e in np.eye(robot.nq)])
+        assert np.abs(grads[0][n].numpy() - fd).max() <= FD_RTOL * max(1.0, np.abs(fd).max()), n
+
+    hessians = []
+    for tr in (fast, plain):
+        q = torch.tensor(Q, requires_grad=True)
+        (g,) = torch.autograd.grad(loss(tr.frame_poses(q, frames)), q, create_graph=True)
+        hessians.append(torch.autograd.grad((g ** 2).sum(), q)[0])
+    assert float((hessians[0] - hessians[1]).abs().max()) < 1e-9 * max(1.0, float(hessians[1].abs().max()))
+
+
+def test_frame_poses_under_a_vectorized_jacobian():
+    """A batched gradient (``autograd.functional.jacobian(vectorize=True)``)
+    through ``frame_poses``' per-frame outputs takes the backward's torch-op
+    form, equal to the plain path's."""
+    fast, plain = pair("pr2")
+    q = torch.as_tensor(configs("pr2", (2,), "special", seed=11))
+    idx = [3, len(model("pr2").frame_names) - 1, 7]
+    dT = [torch.autograd.functional.jacobian(lambda x, tr=tr: tr.frame_poses(x, idx)[0] + tr.frame_poses(x, idx)[2],
+                                             q, vectorize=True) for tr in (fast, plain)]
+    assert float((dT[0] - dT[1]).abs().max()) < 1e-10

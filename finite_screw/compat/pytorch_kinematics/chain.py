@@ -92,6 +92,12 @@ def _poses(tr: TorchRobot, q: torch.Tensor, frames: tuple) -> torch.Tensor:
     return tr.forward_kinematics(q, frames=frames).transpose(0, 1)
 
 
+def _frame_poses(tr: TorchRobot, q: torch.Tensor, frames: tuple) -> tuple:
+    """``T_world_frame`` of ``frames`` (our frame indices) from ``q (B, nq)``,
+    one ``(B, 4, 4)`` tensor per frame."""
+    return tr.frame_poses(q, frames)
+
+
 def _jacobian_and_pose(tr: TorchRobot, q: torch.Tensor, frame: int, reference: str):
     """``(J (B, 6, nv), T_world_frame (B, 4, 4))`` from ``q (B, nq)``."""
     return tr.jacobian_and_pose(q, frame, reference)
@@ -364,11 +370,9 @@ class Chain:
         """``{frame name: Transform3d}`` of the given frames (all by default),
         world = the root link; matrices ``(B, 4, 4)``."""
         frames = self._frames(frame_indices)
-        T = _poses(self._torch, self._batch(th), frames)  # (n, B, 4, 4)
+        poses = _frame_poses(self._torch, self._batch(th), frames)
         names = self.robot.frame_names
-        # unbind, not T[k]: its backward is one stack, where n selects would
-        # each scatter into a zero (n, B, 4, 4) gradient.
-        return {names[f]: Transform3d._wrap(Tk) for Tk, f in zip(T.unbind(0), frames)}
+        return {names[f]: Transform3d._wrap(T) for T, f in zip(poses, frames)}
 
     def forward_kinematics_tensor(self, th, analytical_grad: bool = True) -> torch.Tensor:
         """All frames' transforms ``(num_frames, B, 4, 4)`` in frame-index order
@@ -423,7 +427,7 @@ class SerialChain(Chain):
         ``end_only=False`` the dict of every frame of the chain."""
         if not end_only:
             return super().forward_kinematics(th)
-        return Transform3d._wrap(_poses(self._torch, self._batch(th), (self._end,))[0])
+        return Transform3d._wrap(_frame_poses(self._torch, self._batch(th), (self._end,))[0])
 
     def jacobian(self, th, locations=None, ret_eef_pose: bool = False):
         """``(B, 6, n)``, rows ``(v; w)``: the velocity of the end-effector
