@@ -133,18 +133,18 @@ def gradient_rows(grads) -> tuple:
     A gradient broadcast over the batch (stride 0: that of a ``.sum()``) is
     one row; stacking the gradients into ``(B, n, 4, 4)`` instead cost a
     third of a forward + backward pass at batch 1000 (panda). RuntimeError
-    for a batched (vmap) gradient, which numpy cannot take."""
-    import torch
-
+    for a batched (vmap) gradient, or one that requires grad, which numpy
+    cannot take."""
     parts, first_row, row_step, r = [], [], [], 0
     for g in grads:
-        once = g.shape[0] == 1 or g.stride(0) == 0
-        parts.append(g[:1] if once else g)
+        a = g.numpy()  # numpy, not torch, slices: a torch op per frame cost more than the pass's share
+        once = a.shape[0] == 1 or a.strides[0] == 0
+        parts.append(a[:1] if once else a)
         first_row.append(r)
         row_step.append(0 if once else 1)
         r += parts[-1].shape[0]
-    rows = parts[0] if len(parts) == 1 else torch.cat(parts)
-    return rows.detach().to(torch.float64).numpy(), first_row, row_step
+    rows = parts[0] if len(parts) == 1 else np.concatenate(parts)
+    return rows.astype(np.float64, copy=False), first_row, row_step
 
 
 def stacked_gradient_rows(G) -> tuple:
