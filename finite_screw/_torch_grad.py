@@ -174,7 +174,9 @@ def _compiled_kernel():
         except ImportError:  # pragma: no cover - exercised only without numba
             raise ImportError("the compiled FK backward needs numba: pip install 'finite-screw[fast]'") from None
         _prange = numba.prange
-        _KERNEL = numba.njit(cache=True, parallel=True, fastmath=False, error_model="numpy")(_fk_vjp)
+        # FMA contraction only, as in evaluators/numba.py (1.06x on this pass at B = 1000); every
+        # other IEEE rule kept.
+        _KERNEL = numba.njit(cache=True, parallel=True, fastmath={"contract"}, error_model="numpy")(_fk_vjp)
     return _KERNEL
 
 
