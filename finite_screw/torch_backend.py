@@ -7,7 +7,8 @@ it checks input and picks a path; the math is the torch evaluator
 chain of finite screws (docs/chains.md) and the derivative law's Jacobian
 (Eq. 22-25, docs/jacobians.md) vectorised over the batch.
 
-Shapes, batch axes first: ``forward_kinematics(q, frames) -> (..., K, 4, 4)``,
+Shapes, batch axes first: ``forward_kinematics(q, frames) -> (..., K, 4, 4)``
+(``frame_poses(q, frames)``: the same as ``K`` tensors ``(..., 4, 4)``),
 ``finite_screws(q) -> (..., F, 8)`` (homogeneous ``(w, a, c, b)``,
 normalised: ``w^2 + |a|^2/4 = 1``, ``w c + a.b/4 = 0``; ``H`` and ``-H`` are
 the same displacement, docs/conventions.md), ``joint_screws(q) -> (..., nv, 6)``
@@ -25,13 +26,14 @@ Paths:
   installed, every joint is 1-DoF (revolute, prismatic, mimic; no floating,
   planar or ball joint, whose quaternion / angle coordinates would need the
   chart map from velocities to ``q``) and every node is a frame,
-  ``forward_kinematics`` runs the compiled evaluator (``Robot.forward_kinematics(...,
-  backend="numba")``) inside a ``torch.autograd.Function`` whose backward is
-  exact: ``dL/dq_k = sum_{f below k} <G_f T_f^T, hat(xi_k)>``
-  (``_torch_grad.py``). The backward is one compiled pass; when a graph of
-  the gradient is asked for (``create_graph=True``: a Hessian, a gradient
-  penalty) it is the same formula in torch ops over the plain path's poses,
-  so the fast path is differentiable to any order too. ``jacobian`` on the
+  ``forward_kinematics`` (and ``frame_poses``) runs the compiled evaluator
+  (``Robot.forward_kinematics(..., backend="numba")``) inside a
+  ``torch.autograd.Function`` whose backward is exact:
+  ``dL/dq_k = sum_{f below k} <G_f T_f^T, hat(xi_k)>`` (``_torch_grad.py``).
+  The backward is one compiled pass; when a graph of the gradient is asked
+  for (``create_graph=True``: a Hessian, a gradient penalty) it is the same
+  formula in torch ops over the plain path's poses, so the fast path is
+  differentiable to any order too. ``jacobian`` on the
   fast path is the compiled Jacobian when ``q`` needs no gradient; with
   ``q.requires_grad`` (a derivative of the Jacobian) it takes the plain
   path. Under ``torch.compile`` or a ``torch.func`` transform every call
@@ -201,7 +203,10 @@ class TorchRobot:
         ``frame_names`` order, or the ``K`` frames of ``frames`` (names or
         indices): ``T(S_chain) @ M`` (docs/chains.md)."""
         idx, nodes = self._nodes(frames)
-        q = self.check_q(q)
+        return self._poses(self.check_q(q), idx, nodes)
+
+    def _poses(self, q: torch.Tensor, idx: tuple, nodes: tuple) -> torch.Tensor:
+        """``forward_kinematics`` of a checked ``q``."""
         batch = q.shape[:-1]
         qf = _flat(q)
         if self._takes_fast_path(qf):
@@ -220,7 +225,7 @@ class TorchRobot:
         the frames' gradients as they come: one broadcast over the batch (that
         of a ``.sum()``) is read once, and a frame without one costs nothing.
         The tensors may be views of one storage: not modifiable in place."""
-        idx, _ = self._nodes(frames)
+        idx, nodes = self._nodes(frames)
         q = self.check_q(q)
         qf = _flat(q)
         if self._takes_fast_path(qf) and torch.is_grad_enabled() and qf.requires_grad:
@@ -228,7 +233,7 @@ class TorchRobot:
             return poses if q.ndim == 2 else tuple(T.reshape(q.shape[:-1] + (4, 4)) for T in poses)
         # One unbind: its backward stacks the gradients once, where K
         # selects would each scatter into a zero (..., K, 4, 4) gradient.
-        return self.forward_kinematics(q, idx).unbind(-3)
+        return self._poses(q, idx, nodes).unbind(-3)
 
     def finite_screws(self, q) -> torch.Tensor:
         """Each frame's finite displacement from its home pose, homogeneous
