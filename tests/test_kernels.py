@@ -269,8 +269,8 @@ def test_sincos_against_libm():
 
 
 @needs_numba
-@pytest.mark.parametrize("variant", [dict(blocks=False), dict(sincos="libm"), dict(stream=False), dict(stream="always")],
-                         ids=str)
+@pytest.mark.parametrize("variant", [dict(blocks=False), dict(sincos="libm"), dict(stream=False), dict(stream="always"),
+                                     dict(threads=False)], ids=str)
 @pytest.mark.parametrize("case", ("panda", "a1:floating", "tree_all_types"))
 def test_benchmark_variants_agree_with_numpy_path(case, variant):
     """The plain variants the core bench times beside the default (one
@@ -298,6 +298,8 @@ def test_unknown_variant_is_refused():
         NumbaEvaluator(_fresh_panda().model, sincos="fast")
     with pytest.raises(InvalidInputError, match="stream"):
         NumbaEvaluator(_fresh_panda().model, stream="sometimes")
+    with pytest.raises(InvalidInputError, match="threads"):
+        NumbaEvaluator(_fresh_panda().model, threads="yes")
 
 
 @needs_numba
@@ -641,6 +643,88 @@ def test_which_results_stream(monkeypatch):
             out = np.empty((q.shape[0], len(robot.frame_names), 4, 4)) if use_out else None
             ev.forward_kinematics(q, None, out)
             assert seen[-1] == (expected if stream else 0), (nbytes, use_out, stream)
+
+
+# --------------------------------------------------------------------------
+# A large batch on two threads (_fk_split)
+# --------------------------------------------------------------------------
+
+
+@pytest.fixture
+def split_everything(monkeypatch):
+    """Every FK batch split, in chunks of one lane block (a short last one)."""
+    monkeypatch.setattr(kernels, "SPLIT_MIN_BYTES", 0)
+    monkeypatch.setattr(kernels, "SPLIT_CHUNK", LANES)
+
+
+@needs_numba
+@pytest.mark.parametrize("case", DEFAULT_CASES)
+def test_split_batches_are_the_serial_bits(split_everything, case):
+    """Split between threads, FK (all frames, a subset with a repeat, into
+    ``out=``, streaming) is bit for bit the serial call's, and the numpy path's to 1e-13."""
+    from finite_screw.evaluators.numba import NumbaEvaluator
+
+    robot, tree, _, _ = load(case)
+    split, serial = NumbaEvaluator(robot.model), NumbaEvaluator(robot.model, threads=False)
+    Q = configurations(robot, tree, 3 * LANES + 5, "special")
+    T = split.forward_kinematics(Q)
+    assert np.array_equal(T, serial.forward_kinematics(Q))
+    assert np.abs(T - numpy_fk(robot, Q)).max() <= TOL
+    frames = [robot.frame_names[-1], 0, robot.frame_names[-1]]
+    assert np.array_equal(split.forward_kinematics(Q, frames), serial.forward_kinematics(Q, frames))
+    out = np.full(T.shape, np.nan)
+    assert split.forward_kinematics(Q, None, out) is out and np.array_equal(out, T)
+    streaming = NumbaEvaluator(robot.model, stream="always")
+    kernels_min = kernels.STREAM_MIN_BYTES
+    try:
+        kernels.STREAM_MIN_BYTES = 0
+        assert np.array_equal(streaming.forward_kinematics(Q), T)
+    finally:
+        kernels.STREAM_MIN_BYTES = kernels_min
+    read_only = np.broadcast_to(Q[0], (2 * LANES, robot.nq))  # copied once, not per chunk
+    assert np.array_equal(split.forward_kinematics(read_only), serial.forward_kinematics(read_only))
+
+
+@needs_numba
+@pytest.mark.parametrize("where", [0, -1])
+@pytest.mark.parametrize("bad", ["nan", "quaternion"])
+def test_split_bad_input_raises_like_serial(split_everything, where, bad):
+    """Bad input in the first chunk or the last raises what the serial path raises."""
+    from finite_screw.evaluators.numba import NumbaEvaluator
+
+    robot, tree, _, _ = load("a1:floating")
+    Q = configurations(robot, tree, 3 * LANES + 5, "uniform")
+    Q[where, 3:7] = np.nan if bad == "nan" else 0.0
+    messages = [_error(lambda: NumbaEvaluator(robot.model, threads=t).forward_kinematics(Q)) for t in (True, False)]
+    assert messages[0] == messages[1] == _error(lambda: numpy_fk(robot, Q))
+
+
+@needs_numba
+def test_split_calls_from_several_threads(split_everything):
+    """Callers' own threads each split their batch at once (the helper serves
+    one call at a time; the others run every chunk themselves): the serial bits."""
+    import threading
+
+    from finite_screw.evaluators.numba import NumbaEvaluator
+
+    robot, tree, _, _ = load("panda")
+    ev, serial = NumbaEvaluator(robot.model), NumbaEvaluator(robot.model, threads=False)
+    batches = [configurations(robot, tree, 5 * LANES + k, "uniform", seed=k) for k in range(4)]
+    expected = [serial.forward_kinematics(Q) for Q in batches]
+    barrier, bad = threading.Barrier(len(batches)), []
+
+    def worker(k):
+        barrier.wait()
+        for _ in range(20):
+            if not np.array_equal(ev.forward_kinematics(batches[k]), expected[k]):
+                bad.append(k)
+
+    threads = [threading.Thread(target=worker, args=(k,)) for k in range(len(batches))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not bad
 
 
 # --------------------------------------------------------------------------

@@ -94,6 +94,9 @@ imported only when the numba backend is picked.
 from __future__ import annotations
 
 import math
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numba
 import numpy as np
@@ -107,7 +110,7 @@ from ..screw import FiniteScrew
 from ..settings import _SMALL_BYTES, check_out, check_output_bytes
 
 __all__ = ["NumbaEvaluator", "LANES", "BLOCK_MIN_BATCH", "STREAM_MIN_BYTES", "FRESH_PAGES_BYTES",
-           "SINCOS_LIMIT"]
+           "SINCOS_LIMIT", "SPLIT_MIN_BYTES", "SPLIT_CHUNK", "MAX_THREADS"]
 
 #: Configurations evaluated together in one SIMD block.
 LANES = 32
@@ -125,6 +128,15 @@ STREAM_MIN_BYTES = 8 * 2**20
 FRESH_PAGES_BYTES = 32 * 2**20
 #: ``_sincos`` is used for |x| below this; libm beyond (its reduction would lose digits).
 SINCOS_LIMIT = 1e5
+#: FK results of at least this many bytes are computed by the calling thread
+#: and a helper thread together (``_fk_split``) ...
+SPLIT_MIN_BYTES = 4 * 2**20
+#: ... which take chunks of this many configurations in turn (a multiple of
+#: LANES: each chunk's lane blocks are the serial call's, hence its bits) ...
+SPLIT_CHUNK = 40 * LANES
+#: ... with at most this many threads, the caller's included (measured on
+#: two cores only).
+MAX_THREADS = 2
 
 # Columns of a packed row: P's, and the plan's.
 _MULT, _OFFSET, _XI, _M, _K, _KINV = 0, 1, 2, 8, 20, 28
@@ -965,6 +977,68 @@ def _call(kernel, q, *args):
         return kernel(q.copy(), *args)
 
 
+# ---------------------------------------------------------------------- a large batch on two threads
+
+_helpers = None  # (pid, ThreadPoolExecutor or None, its threads): made on first use, again in a forked child
+_helpers_lock = threading.Lock()
+
+
+def _helper_pool():
+    """``(pool, n)``: the n helper threads (``MAX_THREADS - 1``, at most the
+    cores there are but one; no pool on one core). Idle helpers block on a
+    queue, never spin."""
+    global _helpers
+    pid = os.getpid()
+    if _helpers is None or _helpers[0] != pid:  # a fork leaves the parent's threads behind
+        with _helpers_lock:
+            if _helpers is None or _helpers[0] != pid:
+                cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+                n = min(MAX_THREADS, cores) - 1
+                _helpers = (pid, ThreadPoolExecutor(n, thread_name_prefix="finite-screw-fk") if n > 0 else None, n)
+    return _helpers[1:]
+
+
+def _fk_split(kernel, Q, m, out, mode):
+    """``kernel(Q, m, out, mode)`` (``_fk_serial``), the same bits, computed by the calling
+    thread and the helpers together: each takes the next chunk of
+    ``SPLIT_CHUNK`` configurations until none is left (a descheduled thread
+    holds up the call by one chunk at most, not by half the batch: numba's
+    ``prange`` measured 0.01x-0.09x on a loaded machine, module docstring).
+    A helper that has not started when the caller runs out of chunks (busy
+    with another call) is cancelled; one that has is waited for. The worst
+    status of any chunk; an exception in any thread is raised here."""
+    pool, n = _helper_pool()
+    if pool is None:
+        return _call(kernel, Q, m, out, mode)
+    if not Q.flags.writeable:  # see _call: one copy for all chunks
+        Q = Q.copy()
+    starts = iter(range(0, Q.shape[0], SPLIT_CHUNK))
+    lock = threading.Lock()
+
+    def chunks():
+        status = _OK
+        while True:
+            with lock:
+                start = next(starts, None)
+            if start is None:
+                return status
+            stop = start + SPLIT_CHUNK
+            status = max(status, kernel(Q[start:stop], m, out[start:stop], mode))
+
+    helpers = [pool.submit(chunks) for _ in range(n)]
+    status = _OK
+    try:
+        status = chunks()
+    finally:
+        with lock:  # after an exception here (an interrupt): no helper starts another chunk
+            for _ in starts:
+                pass
+        for helper in helpers:
+            if not helper.cancel():
+                status = max(status, helper.result())
+    return status
+
+
 class NumbaEvaluator:
     """The compiled kernels bound to one :class:`~finite_screw.model.Model`,
     with the interface of every evaluator (docs/model.md):
@@ -981,14 +1055,18 @@ class NumbaEvaluator:
 
     name = "numba"
 
-    def __init__(self, model: Model, *, blocks: bool = True, sincos: str = "poly", stream=True):
+    def __init__(self, model: Model, *, blocks: bool = True, sincos: str = "poly", stream=True,
+                 threads: bool = True):
         if sincos not in ("poly", "libm"):
             raise InvalidInputError(f"sincos: expected 'poly' or 'libm', got {sincos!r}")
         if stream not in (True, False, "always"):
             raise InvalidInputError(f"stream: expected True, False or 'always', got {stream!r}")
+        if threads not in (True, False):
+            raise InvalidInputError(f"threads: expected True or False, got {threads!r}")
         self.model = model
         self.nq, self.nv = model.nq, model.nv
         self.blocks, self.stream, self.poly = bool(blocks), stream, sincos == "poly"
+        self.threads = bool(threads)
         self.P = pack_parameters(model)
         F = len(model.frame_names)
         self._all = pack(self.P, make_plan(model, model.frame_node, slots=True), poly=self.poly)
@@ -1063,7 +1141,8 @@ class NumbaEvaluator:
         stream = (self.stream is not False and result.nbytes >= STREAM_MIN_BYTES
                   and (direct or result.nbytes < FRESH_PAGES_BYTES or self.stream == "always"))
         mode = (_STREAM if stream else 0) | self._mode(B)
-        if _call(_fk_serial, Q, m, result, mode):
+        run = _fk_split if self.threads and result.nbytes >= SPLIT_MIN_BYTES else _call
+        if run(_fk_serial, Q, m, result, mode):
             self._raise(q)
         if direct:
             return out
