@@ -41,8 +41,8 @@ robots load with ``mimic=False`` so that all systems evaluate the same joints):
    it earns >= 15% (``EARNS``) at the batch sizes it targets against the
    plain variant built from the same source with it off
    (``finite_screw.evaluators.numba.NumbaEvaluator(model, blocks=False |
-   sincos="libm" | stream=False | stream="always")``). The gain is the
-   median of without / with.
+   sincos="libm" | stream=False | stream="always" | threads=False)``). The
+   gain is the median of without / with.
 
 Only public names are used: ``Robot``, ``Robot.evaluator``,
 ``NumbaEvaluator``'s variants, the drop-in's and pytorch-kinematics' APIs, and
@@ -262,6 +262,7 @@ COMPLICATIONS = (
     ("streaming stores", {}, {"stream": False}, "fk", LARGE, False),
     ("streaming stores", {}, {"stream": False}, "fk", 100_000, True),
     ("no streaming into fresh pages (FRESH_PAGES_BYTES)", {}, {"stream": "always"}, "fk", 100_000, False),
+    ("a large batch on two threads (_fk_split, SPLIT_MIN_BYTES)", {}, {"threads": False}, "fk", LARGE, False),
 )
 
 

@@ -51,12 +51,20 @@ paying off, and the switch that turns it off for that row:
   own arrays above ``FRESH_PAGES_BYTES`` (``stream="always"``). This, and
   only this, reaches below numba's public API: an ``intrinsic`` built with
   ``numba.core.cgutils`` and llvmlite;
+- **two threads for a large batch** (``threads=False``: the calling thread
+  alone): FK results of ``SPLIT_MIN_BYTES`` or more are computed by the
+  caller and one helper thread (``_fk_split``), which take chunks of
+  ``SPLIT_CHUNK`` configurations in turn, each a call of the serial kernel
+  on its rows, so the bits are the serial call's. Plain Python threads, not
+  numba's: an idle helper sleeps (OpenMP's spin), and a descheduled thread
+  holds the call up by one chunk, not by half the batch.
+
 What went, because the same bench (alternating repeats, panda, on the
 shared development machine) showed no 15% gain: calling the compiled entry
 points past numba's type dispatch (a dispatcher internal; 1.11x at one
 configuration's FK, 0.95x its Jacobian, 1.07x at B = 2), numba's threads
 (``prange``; 0.01x-0.09x at B = 1e3 and 1e4 on a loaded machine, where one
-descheduled thread stalls the whole call), a scratch buffer shared
+descheduled thread stalls the whole call; ``_fk_split`` replaces them), a scratch buffer shared
 between calls (unsafe without the GIL; one allocation per call instead),
 and taking batches of B < ``BLOCK_MIN_BATCH`` through the one-configuration
 kernels (a second signature, no mode argument: 1.12-1.14x at B = 1,
@@ -64,15 +72,17 @@ kernels (a second signature, no mode argument: 1.12-1.14x at B = 1,
 
 Calls. One configuration ``(nq,)`` and small ``(B, nq)`` batches take lean
 paths (a few checks, one allocation, one kernel call). Every call runs on
-the calling thread: to use several cores, call from several threads (the
-batch kernels release the GIL), e.g. one chunk of ``q`` each.
+the calling thread, except FK of a large batch (``_fk_split``: the caller
+and one helper). To use more cores, call from several threads (the batch
+kernels release the GIL), e.g. one chunk of ``q`` each.
 
 Threads. Nothing is shared and mutable: every call allocates its own scratch,
 the packed model arrays are never written, and an evaluator's plan caches
 only grow (a plan is a pure function of its key). The batch kernels release
 the GIL (``nogil``), so threads calling one robot, or several, run them side
 by side (the one-configuration kernels keep it: they are too short for it to
-pay).
+pay). The helper thread of ``_fk_split`` serves one call at a time; a call
+that finds it busy runs all its chunks itself.
 
 Layout. A model is packed, per plan, into one float64 array of ``_NP``
 columns: a header row ``(N, L, reference, polynomial sin/cos, blocks)``, the
@@ -1050,7 +1060,8 @@ class NumbaEvaluator:
     for the core benchmark's A/B rows (module docstring): ``blocks=False``
     (one configuration at a time), ``sincos="libm"``, ``stream=False``
     (ordinary stores), ``stream="always"`` (streaming stores also into fresh
-    pages). Users keep the defaults.
+    pages), ``threads=False`` (FK of a large batch on the calling thread
+    alone). Users keep the defaults.
     """
 
     name = "numba"
