@@ -53,9 +53,9 @@ paying off, and the switch that turns it off for that row:
   ``numba.core.cgutils`` and llvmlite;
 - **two threads for a large batch** (``threads=False``: the calling thread
   alone): FK results of ``SPLIT_MIN_BYTES`` or more are computed by the
-  caller and one helper thread (``_fk_split``), which take chunks of
-  ``SPLIT_CHUNK`` configurations in turn, each a call of the serial kernel
-  on its rows, so the bits are the serial call's. Plain Python threads, not
+  caller and one helper thread (``_fk_split``), which take chunks of whole
+  lane blocks in turn (shrinking towards the end), each a call of the
+  serial kernel on its rows, so the bits are the serial call's. Plain Python threads, not
   numba's: an idle helper sleeps (OpenMP's spin), and a descheduled thread
   holds the call up by one chunk, not by half the batch.
 
@@ -141,9 +141,10 @@ SINCOS_LIMIT = 1e5
 #: FK results of at least this many bytes are computed by the calling thread
 #: and a helper thread together (``_fk_split``) ...
 SPLIT_MIN_BYTES = 4 * 2**20
-#: ... which take chunks of this many configurations in turn (a multiple of
-#: LANES: each chunk's lane blocks are the serial call's, hence its bits) ...
-SPLIT_CHUNK = 40 * LANES
+#: ... which take chunks of at least this many configurations in turn (a
+#: multiple of LANES: each chunk's lane blocks are the serial call's, hence
+#: its bits) ...
+SPLIT_CHUNK = 8 * LANES
 #: ... with at most this many threads, the caller's included (measured on
 #: two cores only).
 MAX_THREADS = 2
@@ -1009,30 +1010,33 @@ def _helper_pool():
 
 
 def _fk_split(kernel, Q, m, out, mode):
-    """``kernel(Q, m, out, mode)`` (``_fk_serial``), the same bits, computed by the calling
-    thread and the helpers together: each takes the next chunk of
-    ``SPLIT_CHUNK`` configurations until none is left (a descheduled thread
-    holds up the call by one chunk at most, not by half the batch: numba's
-    ``prange`` measured 0.01x-0.09x on a loaded machine, module docstring).
-    A helper that has not started when the caller runs out of chunks (busy
-    with another call) is cancelled; one that has is waited for. The worst
+    """``kernel(Q, m, out, mode)`` (``_fk_serial``), the same bits, computed
+    by the calling thread and the helpers together. Each thread takes the
+    next chunk until none is left: a share of what remains (``1 / (2
+    threads)`` of it, at least ``SPLIT_CHUNK`` configurations, whole lane
+    blocks), so chunks shrink towards the end and a descheduled thread holds
+    the call up by a small chunk, not by half the batch (numba's ``prange``
+    measured 0.01x-0.09x on a loaded machine, module docstring). A helper
+    that has not started when the caller runs out of chunks (busy with
+    another call) is cancelled; one that has is waited for. Returns the worst
     status of any chunk; an exception in any thread is raised here."""
     pool, n = _helper_pool()
     if pool is None:
         return _call(kernel, Q, m, out, mode)
     if not Q.flags.writeable:  # see _call: one copy for all chunks
         Q = Q.copy()
-    starts = iter(range(0, Q.shape[0], SPLIT_CHUNK))
+    B, share = Q.shape[0], 2 * (n + 1) * LANES
+    taken = [0]  # configurations handed out so far
     lock = threading.Lock()
 
     def chunks():
         status = _OK
         while True:
             with lock:
-                start = next(starts, None)
-            if start is None:
+                start = taken[0]
+                stop = taken[0] = min(B, start + max(SPLIT_CHUNK, -(-(B - start) // share) * LANES))
+            if start >= B:
                 return status
-            stop = start + SPLIT_CHUNK
             status = max(status, kernel(Q[start:stop], m, out[start:stop], mode))
 
     helpers = [pool.submit(chunks) for _ in range(n)]
@@ -1041,8 +1045,7 @@ def _fk_split(kernel, Q, m, out, mode):
         status = chunks()
     finally:
         with lock:  # after an exception here (an interrupt): no helper starts another chunk
-            for _ in starts:
-                pass
+            taken[0] = B
         for helper in helpers:
             if not helper.cancel():
                 status = max(status, helper.result())
