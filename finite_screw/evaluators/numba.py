@@ -55,17 +55,18 @@ paying off, and the switch that turns it off for that row:
   alone): FK results of ``SPLIT_MIN_BYTES`` or more are computed by the
   caller and one helper thread (``_fk_split``), which take chunks of whole
   lane blocks in turn (shrinking towards the end), each a call of the
-  serial kernel on its rows, so the bits are the serial call's. Plain Python threads, not
-  numba's: an idle helper sleeps (OpenMP's spin), and a descheduled thread
-  holds the call up by one chunk, not by half the batch.
+  serial kernel on its rows, so the bits are the serial call's. Plain
+  Python threads, not numba's: an idle helper sleeps (OpenMP's threads
+  spin), and a descheduled thread holds the call up by a small chunk, not
+  by half the batch.
 
 What went, because the same bench (alternating repeats, panda, on the
 shared development machine) showed no 15% gain: calling the compiled entry
 points past numba's type dispatch (a dispatcher internal; 1.11x at one
 configuration's FK, 0.95x its Jacobian, 1.07x at B = 2), numba's threads
 (``prange``; 0.01x-0.09x at B = 1e3 and 1e4 on a loaded machine, where one
-descheduled thread stalls the whole call; ``_fk_split`` replaces them), a scratch buffer shared
-between calls (unsafe without the GIL; one allocation per call instead),
+descheduled thread stalls the whole call; ``_fk_split`` replaces them), a
+scratch buffer shared between calls (unsafe without the GIL; one allocation per call instead),
 and taking batches of B < ``BLOCK_MIN_BATCH`` through the one-configuration
 kernels (a second signature, no mode argument: 1.12-1.14x at B = 1,
 1.08-1.10x at B = 2, kernel calls timed side by side).
