@@ -10,7 +10,8 @@ loads. Independent references on top: the 4x4 product of URDF origins and
 Rodrigues' formula (``robot_utils.reference_fk``), central differences of FK
 for the Jacobian, and libm for the polynomial sine/cosine. The variants the
 core benchmark times beside the default (``blocks=False``, ``sincos="libm"``,
-``stream=False``) compute the same. The input checks, the backend choice, the
+``stream=False``, ``threads=False``) compute the same, and a batch split
+between threads (``_fk_split``) is bit for bit the serial call's. The input checks, the backend choice, the
 memory limit, the chunked streaming, ``out=``, the streaming-store writer of
 large results, a 400-joint chain (no renormalising along the chain) and
 pickling are tested on the compiled path too, and the benchmark once as a
