@@ -63,14 +63,22 @@ paying off, and the switch that turns it off for that row:
   Python methods (``robot_calls``: the same for a Robot's own methods, so
   that its layer adds no Python frame either). For one configuration,
   numba's dispatch and the Python around it cost more than the kinematics.
+- **two threads for a large batch** (``threads=False``: the calling thread
+  alone): FK results of ``SPLIT_MIN_BYTES`` or more are computed by the
+  caller and one helper thread (``_fk_split``), which take chunks of whole
+  lane blocks in turn (shrinking towards the end), each a call of the
+  serial kernel on its rows, so the bits are the serial call's. Plain
+  Python threads, not numba's: an idle helper sleeps (OpenMP's threads
+  spin), and a descheduled thread holds the call up by a small chunk, not
+  by half the batch.
 
 What went, because the same bench (alternating repeats, panda, on the
 shared development machine) showed no 15% gain: calling the compiled entry
 points past numba's type dispatch (a dispatcher internal; 1.11x at one
 configuration's FK, 0.95x its Jacobian, 1.07x at B = 2), numba's threads
 (``prange``; 0.01x-0.09x at B = 1e3 and 1e4 on a loaded machine, where one
-descheduled thread stalls the whole call), a scratch buffer shared
-between calls (unsafe without the GIL; one allocation per call instead),
+descheduled thread stalls the whole call; ``_fk_split`` replaces them), a
+scratch buffer shared between calls (unsafe without the GIL; one allocation per call instead),
 and taking batches of B < ``BLOCK_MIN_BATCH`` through the one-configuration
 kernels (a second signature, no mode argument: 1.12-1.14x at B = 1,
 1.08-1.10x at B = 2, kernel calls timed side by side).
@@ -78,8 +86,9 @@ kernels (a second signature, no mode argument: 1.12-1.14x at B = 1,
 Calls. One configuration ``(nq,)`` and small ``(B, nq)`` batches of a
 C-contiguous float64 array, without ``out=`` or ``frames=``, take lean paths
 (a few checks, one allocation, one kernel call: ``NumbaEvaluator._lean``);
-everything else takes the general one, which converts and checks. Every call runs on
-the calling thread: to use several cores, call from several threads (the
+everything else takes the general one, which converts and checks. Every call
+runs on the calling thread, except FK of a large batch (``_fk_split``: the
+caller and one helper). To use more cores, call from several threads (the
 batch kernels release the GIL), e.g. one chunk of ``q`` each.
 
 Threads. Nothing is shared and mutable: every call allocates its own scratch,
@@ -87,7 +96,8 @@ the packed model arrays are never written, and an evaluator's plan caches
 only grow (a plan is a pure function of its key). The batch kernels release
 the GIL (``nogil``), so threads calling one robot, or several, run them side
 by side (the one-configuration kernels keep it: they are too short for it to
-pay).
+pay). The helper thread of ``_fk_split`` serves one call at a time; a call
+that finds it busy runs all its chunks itself.
 
 Layout. A model is packed, per plan, into one float64 array of ``_NP``
 columns: a header row ``(N, L, reference, polynomial sin/cos, blocks)``, the
@@ -109,6 +119,9 @@ imported only when the numba backend is picked.
 from __future__ import annotations
 
 import math
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numba
 import numpy as np
@@ -127,7 +140,7 @@ except ImportError:  # pragma: no cover - built without a compiler: numba's disp
     _fastcall = None
 
 __all__ = ["NumbaEvaluator", "LANES", "BLOCK_MIN_BATCH", "STREAM_MIN_BYTES", "FRESH_PAGES_BYTES",
-           "SINCOS_LIMIT"]
+           "SINCOS_LIMIT", "SPLIT_MIN_BYTES", "SPLIT_CHUNK", "MAX_THREADS"]
 
 #: Configurations evaluated together in one SIMD block.
 LANES = 32
@@ -145,6 +158,18 @@ STREAM_MIN_BYTES = 8 * 2**20
 FRESH_PAGES_BYTES = 32 * 2**20
 #: ``_sincos`` is used for |x| below this; libm beyond (its reduction would lose digits).
 SINCOS_LIMIT = 1e5
+#: FK results of at least this many bytes are computed by the calling thread
+#: and a helper thread together (``_fk_split``; panda: B >= about 5000). On
+#: panda the split gained 1.36x at B = 4000 on a quiet machine, lost 10-20% at
+#: B = 1000-3000 (quiet or loaded): the threshold sits above those ...
+SPLIT_MIN_BYTES = 8 * 2**20
+#: ... which take chunks of at least this many configurations in turn (a
+#: multiple of LANES: each chunk's lane blocks are the serial call's, hence
+#: its bits) ...
+SPLIT_CHUNK = 8 * LANES
+#: ... with at most this many threads, the caller's included (measured on
+#: two cores only).
+MAX_THREADS = 2
 
 # Columns of a packed row: P's, and the plan's.
 _MULT, _OFFSET, _XI, _M, _K, _KINV = 0, 1, 2, 8, 20, 28
@@ -1020,6 +1045,70 @@ def _call(kernel, q, *args):
         return kernel(q.copy(), *args)
 
 
+# ---------------------------------------------------------------------- a large batch on two threads
+
+_helpers = None  # (pid, ThreadPoolExecutor or None, its threads): made on first use, again in a forked child
+_helpers_lock = threading.Lock()
+
+
+def _helper_pool():
+    """``(pool, n)``: the n helper threads (``MAX_THREADS - 1``, at most the
+    cores there are but one; no pool on one core). Idle helpers block on a
+    queue, never spin."""
+    global _helpers
+    pid = os.getpid()
+    if _helpers is None or _helpers[0] != pid:  # a fork leaves the parent's threads behind
+        with _helpers_lock:
+            if _helpers is None or _helpers[0] != pid:
+                cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+                n = min(MAX_THREADS, cores) - 1
+                _helpers = (pid, ThreadPoolExecutor(n, thread_name_prefix="finite-screw-fk") if n > 0 else None, n)
+    return _helpers[1:]
+
+
+def _fk_split(kernel, Q, m, out, mode):
+    """``kernel(Q, m, out, mode)`` (``_fk_serial``), the same bits, computed
+    by the calling thread and the helpers together. Each thread takes the
+    next chunk until none is left: a share of what remains (``1 / (2
+    threads)`` of it, at least ``SPLIT_CHUNK`` configurations, whole lane
+    blocks), so chunks shrink towards the end and a descheduled thread holds
+    the call up by a small chunk, not by half the batch (numba's ``prange``
+    measured 0.01x-0.09x on a loaded machine, module docstring). A helper
+    that has not started when the caller runs out of chunks (busy with
+    another call) is cancelled; one that has is waited for. Returns the worst
+    status of any chunk; an exception in any thread is raised here."""
+    pool, n = _helper_pool()
+    if pool is None:
+        return _call(kernel, Q, m, out, mode)
+    if not Q.flags.writeable:  # see _call: one copy for all chunks
+        Q = Q.copy()
+    B, share = Q.shape[0], 2 * (n + 1) * LANES
+    taken = [0]  # configurations handed out so far
+    lock = threading.Lock()
+
+    def chunks():
+        status = _OK
+        while True:
+            with lock:
+                start = taken[0]
+                stop = taken[0] = min(B, start + max(SPLIT_CHUNK, -(-(B - start) // share) * LANES))
+            if start >= B:
+                return status
+            status = max(status, kernel(Q[start:stop], m, out[start:stop], mode))
+
+    helpers = [pool.submit(chunks) for _ in range(n)]
+    status = _OK
+    try:
+        status = chunks()
+    finally:
+        with lock:  # after an exception here (an interrupt): no helper starts another chunk
+            taken[0] = B
+        for helper in helpers:
+            if not helper.cancel():
+                status = max(status, helper.result())
+    return status
+
+
 class NumbaEvaluator:
     """The compiled kernels bound to one :class:`~finite_screw.model.Model`,
     with the interface of every evaluator (docs/model.md):
@@ -1031,21 +1120,25 @@ class NumbaEvaluator:
     for the core benchmark's A/B rows (module docstring): ``blocks=False``
     (one configuration at a time), ``sincos="libm"``, ``stream=False``
     (ordinary stores), ``stream="always"`` (streaming stores also into fresh
-    pages), ``fastcall=False`` (the lean calls through numba's dispatcher,
+    pages), ``threads=False`` (FK of a large batch on the calling thread
+    alone), ``fastcall=False`` (the lean calls through numba's dispatcher,
     as without the C extension). Users keep the defaults.
     """
 
     name = "numba"
 
     def __init__(self, model: Model, *, blocks: bool = True, sincos: str = "poly", stream=True,
-                 fastcall: bool = True):
+                 threads: bool = True, fastcall: bool = True):
         if sincos not in ("poly", "libm"):
             raise InvalidInputError(f"sincos: expected 'poly' or 'libm', got {sincos!r}")
         if stream not in (True, False, "always"):
             raise InvalidInputError(f"stream: expected True, False or 'always', got {stream!r}")
+        if threads not in (True, False):
+            raise InvalidInputError(f"threads: expected True or False, got {threads!r}")
         self.model = model
         self.nq, self.nv = model.nq, model.nv
         self.blocks, self.stream, self.poly = bool(blocks), stream, sincos == "poly"
+        self.threads = bool(threads)
         #: Whether the lean calls take the C call path (``_fastcall.c``).
         self.fastcall = bool(fastcall) and _fastcall is not None
         self.P = pack_parameters(model)
@@ -1159,7 +1252,8 @@ class NumbaEvaluator:
         stream = (self.stream is not False and result.nbytes >= STREAM_MIN_BYTES
                   and (direct or result.nbytes < FRESH_PAGES_BYTES or self.stream == "always"))
         mode = (_STREAM if stream else 0) | self._mode(B)
-        if _call(_fk_serial, Q, m, result, mode):
+        run = _fk_split if self.threads and result.nbytes >= SPLIT_MIN_BYTES else _call
+        if run(_fk_serial, Q, m, result, mode):
             self._raise(q)
         if direct:
             return out
