@@ -42,7 +42,11 @@ DEFAULT_ROBOTS = ("panda", "ur5", "kinova", "a1", "pr2", "talos_left_arm")
 
 
 def urdf_text(name_or_path) -> str:
-    path = robots.urdf_path(name_or_path) if name_or_path in robots.names() else name_or_path
+    """The URDF text of a registry robot, of a test model (``robots.test_urdf_names()``) or of a file."""
+    if name_or_path in robots.test_urdf_names():
+        path = robots.test_urdf_path(name_or_path)
+    else:
+        path = robots.urdf_path(name_or_path) if name_or_path in robots.names() else name_or_path
     with open(path, encoding="utf-8") as f:
         return f.read()
 

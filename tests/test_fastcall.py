@@ -21,7 +21,7 @@ from finite_screw import Robot, robots
 from finite_screw.errors import FrameNotFoundError, InvalidInputError
 from finite_screw.settings import numba_available
 
-from robot_utils import random_tree_urdf, read_tree, sample_q
+from robot_utils import random_tree_urdf, read_tree, sample_q, urdf_text
 
 pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is not installed ('finite-screw[fast]')")
 
@@ -51,12 +51,7 @@ def load(case: str):
         from finite_screw.evaluators.numba import NumbaEvaluator
 
         name, *flags = case.split(":")
-        if name == "random_tree":
-            text = random_tree_urdf(seed=11, n_joints=12, mimic="any")
-        elif name in robots.test_urdf_names():
-            text = robots.test_urdf_path(name).read_text()
-        else:
-            text = robots.urdf_path(name).read_text()
+        text = random_tree_urdf(seed=11, n_joints=12, mimic="any") if name == "random_tree" else urdf_text(name)
         robot = Robot.from_urdf(text, floating_base="floating" in flags)
         evs = {fast: NumbaEvaluator(robot.model, fastcall=fast) for fast in (True, False)}
         _CACHE[case] = (robot, read_tree(text), evs)

@@ -38,7 +38,7 @@ from finite_screw.errors import FrameNotFoundError, InvalidInputError
 from finite_screw.settings import BACKEND_ENV, DEFAULT_MAX_BYTES, MAX_BYTES_ENV, numba_available
 
 from robot_utils import (ALL_ROBOTS, FD_RTOL, fd_jacobians, neutral_q, random_tree_urdf, read_tree,
-                         reference_fk, sample_q, some_frames)
+                         reference_fk, sample_q, some_frames, urdf_text)
 
 AVAILABLE = numba_available()
 if AVAILABLE:
@@ -69,12 +69,7 @@ def load(case: str) -> tuple[Robot, object, bool, bool]:
     if case not in _CACHE:
         name, *flags = case.split(":")
         mimic, floating = "independent" not in flags, "floating" in flags
-        if name == "random_tree":
-            text = random_tree_urdf(seed=5, n_joints=14, mimic="any")
-        elif name in robots.test_urdf_names():
-            text = robots.test_urdf_path(name).read_text()
-        else:
-            text = robots.urdf_path(name).read_text()
+        text = random_tree_urdf(seed=5, n_joints=14, mimic="any") if name == "random_tree" else urdf_text(name)
         robot = Robot.from_urdf(text, mimic=mimic, floating_base=floating)
         _CACHE[case] = (robot, read_tree(text), mimic, floating)
     return _CACHE[case]
