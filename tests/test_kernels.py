@@ -868,9 +868,18 @@ def test_bench_writes_its_reports(tmp_path, monkeypatch):
                                                  ("streaming stores", {}, {"stream": False}, "fk", 64, True),
                                                  ("lane blocks", {}, {"blocks": False}, "jacobian", 70, False)))
     args = type("Args", (), {"robots": "ur5", "batch": "1,3", "quantities": "fk,jacobian", "core_repeats": 2,
-                             "out": str(tmp_path)})()
+                             "torch_threads": 1, "out": str(tmp_path)})()
+    try:
+        import torch
+    except ImportError:  # pragma: no cover - the torch rows are skipped
+        torch = None
+    threads = torch.get_num_threads() if torch is not None else None
     assert bench.main(args) == 0
+    assert torch is None or torch.get_num_threads() == threads  # restored after the torch rows
     report = json.loads((tmp_path / "benchmark.json").read_text())
+    assert report["torch_threads"] == 1
+    assert any("torch.set_num_threads(1)" in n for n in report["notes"]) or not any(
+        r["section"] == "torch" for r in report["rows"])
     rows = report["rows"]
     sections = {r["section"] for r in rows}
     assert {"small batches", "batch 1e4"} <= sections
@@ -884,3 +893,5 @@ def test_bench_writes_its_reports(tmp_path, monkeypatch):
     md = (tmp_path / "benchmark.md").read_text()
     assert "## Small batches" in md and "write floor" in md and "issue" not in md.lower() and "#5" not in md
     assert not list(tmp_path.glob(".*tmp*"))  # the atomic writes left no temporary file
+    args.torch_threads = 0
+    assert bench.main(args) == 2  # refused: --torch-threads >= 1

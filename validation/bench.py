@@ -36,7 +36,8 @@ robots load with ``mimic=False`` so that all systems evaluate the same joints):
    (``finite_screw.compat.pytorch_kinematics``, float64 CPU) against
    pytorch-kinematics itself, the same calls on both: ``forward_kinematics``,
    ``SerialChain.jacobian``, and FK followed by a backward pass of the sum of
-   every pose (>= 10x each).
+   every pose (>= 10x each). ``--torch-threads N`` sets torch's thread
+   count for both (recorded in the notes).
 4. **Complications**: the compiled evaluator keeps a complication only if
    it earns >= 15% (``EARNS``) at the batch sizes it targets against the
    plain variant built from the same source with it off
@@ -309,8 +310,26 @@ def _rows(Q, n):
     return Q[:n] if len(Q) >= n else np.resize(Q, (n, Q.shape[1]))
 
 
-def _torch(name, path, robot, Q, ee, repeats, progress, notes):
-    """Section 3: the drop-in against pytorch-kinematics at batch 1000."""
+def _torch(name, path, robot, Q, ee, repeats, progress, notes, threads=None):
+    """Section 3: the drop-in against pytorch-kinematics at batch 1000, with
+    ``torch.set_num_threads(threads)`` for both when given (restored after)."""
+    try:
+        import torch
+    except ImportError as exc:
+        notes.append(f"{name}: torch rows skipped: {type(exc).__name__}: {exc}")
+        return []
+    before = torch.get_num_threads()
+    if threads is not None:
+        torch.set_num_threads(threads)
+        notes.append(f"{name}: torch rows at torch.set_num_threads({threads}) (the default here: {before})")
+    try:
+        return _torch_rows(name, path, robot, Q, ee, repeats, progress, notes)
+    finally:
+        torch.set_num_threads(before)
+
+
+def _torch_rows(name, path, robot, Q, ee, repeats, progress, notes):
+    """The torch section's rows (``_torch``)."""
     try:
         import torch
 
@@ -375,8 +394,9 @@ def _configurations(robot, n: int, seed: int) -> np.ndarray:
 
 
 def run(robots=DEFAULT_ROBOTS, batches=SMALL_BATCHES, quantities=QUANTITIES, repeats: int = MIN_REPEATS,
-        seed: int = SEED, progress=print) -> dict:
-    """Every section on every robot; returns the ``benchmark.json`` content."""
+        seed: int = SEED, progress=print, torch_threads: int | None = None) -> dict:
+    """Every section on every robot; returns the ``benchmark.json`` content.
+    ``torch_threads``: torch's thread count for the torch section (default: torch's own)."""
     from finite_screw import Robot
     from finite_screw import robots as registry
     from finite_screw.settings import numba_available
@@ -407,12 +427,13 @@ def run(robots=DEFAULT_ROBOTS, batches=SMALL_BATCHES, quantities=QUANTITIES, rep
             rows += _small_batches(name, robot, Q, ee, pin, batches, quantities, repeats, progress)
         if numba_available():
             rows += _large_batch(name, robot, Q, ee, pin, quantities, repeats, progress)
-        rows += _torch(name, path, robot, Q, ee, repeats, progress, notes)
+        rows += _torch(name, path, robot, Q, ee, repeats, progress, notes, torch_threads)
         if numba_available():
             rows += _complications(name, robot, Q, ee, quantities, repeats, progress)
     env = _environment(seed, load_before, time.perf_counter() - started)
     return {"environment": env, "rows": rows, "notes": notes, "robots": list(robots),
             "batches": list(batches), "quantities": list(quantities), "reference": REFERENCE,
+            "torch_threads": torch_threads,
             "min_repeats": repeats, "earns": EARNS}
 
 
@@ -546,6 +567,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quantities", default=None, help="core suite: fk, jacobian or both (default: both)")
     p.add_argument("--core-repeats", default=None, type=int,
                    help=f"core suite: repeats per pair, at least (default {MIN_REPEATS})")
+    p.add_argument("--torch-threads", default=None, type=int,
+                   help="core suite: torch.set_num_threads for the torch rows, both systems (default: torch's "
+                        "own). On two SMT siblings, the other system's spinning OpenMP threads slow the next call")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -564,12 +588,15 @@ def main(args=None) -> int:
     batches = _split(getattr(args, "batch", None), SMALL_BATCHES, lambda x: int(float(x)))
     quantities = _split(getattr(args, "quantities", None), QUANTITIES)
     repeats = getattr(args, "core_repeats", None) or MIN_REPEATS
+    torch_threads = getattr(args, "torch_threads", None)
     bad = [q for q in quantities if q not in QUANTITIES]
-    if bad or not robots or not batches or min(batches) < 1 or repeats < 1:
-        print(f"finite-screw bench: quantities must be among {QUANTITIES}, batches >= 1, repeats >= 1 "
-              f"(got quantities {quantities}, batches {batches}, repeats {repeats})", file=sys.stderr)
+    if (bad or not robots or not batches or min(batches) < 1 or repeats < 1
+            or (torch_threads is not None and torch_threads < 1)):
+        print(f"finite-screw bench: quantities must be among {QUANTITIES}, batches >= 1, repeats >= 1, "
+              f"--torch-threads >= 1 (got quantities {quantities}, batches {batches}, repeats {repeats}, "
+              f"torch threads {torch_threads})", file=sys.stderr)
         return 2
-    report = run(robots, batches, quantities, repeats)
+    report = run(robots, batches, quantities, repeats, torch_threads=torch_threads)
     files = write(report, getattr(args, "out", "results") or "results")
     for r in report["rows"]:
         if "status" in r and r["section"] != "complications":
