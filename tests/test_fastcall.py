@@ -207,6 +207,7 @@ def test_bad_calls_raise_what_the_python_path_raises():
         "unknown_keyword": lambda ev: ev.forward_kinematics(q, frame=frame),
         "twice": lambda ev: ev.jacobian(q, frame, frame=frame),
         "too_many": lambda ev: ev.jacobian(q, frame, "world", None, 1),
+        "fk_too_many": lambda ev: ev.forward_kinematics(q, None, None, 1),
         "bad_out": lambda ev: ev.jacobian(q, frame, out=np.empty((5, 5))),
     }
     for label, call in calls.items():

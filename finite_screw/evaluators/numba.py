@@ -1151,6 +1151,7 @@ class NumbaEvaluator:
         # The largest batch the lean paths take: small enough for no memory check.
         self._lean_fk = _SMALL_BYTES // (F * 128 or 1)
         self._lean_jacobian = _SMALL_BYTES // (6 * 8 * self.nv or 1)
+        self._lean_all = self._lean("fk", self._all, self._shape_all, self._lean_fk)  # every frame's lean call
         self.forward_kinematics = self._lean_forward_kinematics()
         self.jacobian = self._lean_jacobian_call()
 
@@ -1202,9 +1203,13 @@ class NumbaEvaluator:
     def _lean_forward_kinematics(self):
         """``forward_kinematics``, with the lean call for every frame (``_lean``):
         with the C call path, a ``_fastcall.Lean`` (the same in C)."""
-        lean, general = self._lean("fk", self._all, self._shape_all, self._lean_fk), self._forward_kinematics
+        lean, general = self._lean_all, self._forward_kinematics
+
+        def forward_kinematics_general(q, frames=None, out=None):  # a function: see _lean_jacobian_call
+            return general(q, frames, out)
+
         if self.fastcall:
-            return _fastcall.Lean({None: lean}, general, ("frames", "out"), 1, 2, (None, None))
+            return _fastcall.Lean({None: lean}, forward_kinematics_general, ("frames", "out"), 1, 2, (None, None))
 
         def forward_kinematics(q, frames=None, out=None):
             if out is None and frames is None:
@@ -1225,9 +1230,8 @@ class NumbaEvaluator:
         if not self.fastcall:
             return {}
         return {
-            "forward_kinematics": _fastcall.Lean({None: self._lean("fk", self._all, self._shape_all, self._lean_fk)},
-                                                 forward_kinematics, ("frames", "backend", "out"), 1, 1,
-                                                 (None, "auto", None)),
+            "forward_kinematics": _fastcall.Lean({None: self._lean_all}, forward_kinematics,
+                                                 ("frames", "backend", "out"), 1, 1, (None, "auto", None)),
             "jacobian": _fastcall.Lean(self._jacobian_kernels, jacobian, ("frame", "reference", "backend", "out"),
                                        2, 2, ("world", "auto", None)),
         }
@@ -1304,6 +1308,14 @@ class NumbaEvaluator:
     def _lean_jacobian_call(self):
         """``jacobian``, with the lean call of each (frame, reference) (``_lean``)."""
         plans, plan_of, general = self._jacobian_plans, self._jacobian_plan, self._jacobian
+        if self.fastcall:  # the same in C; what it does not take goes to the general path, whose first call
+            # of a (frame, reference) builds its plan and lean call. A function, not a bound method: a
+            # wrong call's TypeError then reads as the Python path's.
+            def jacobian_general(q, frame, reference="world", out=None):
+                return general(q, plan_of(frame, reference)[0], out)
+
+            return _fastcall.Lean(self._jacobian_kernels, jacobian_general, ("frame", "reference", "out"), 2, 3,
+                                  ("world", None))
 
         def jacobian(q, frame, reference="world", out=None):
             try:
@@ -1316,8 +1328,6 @@ class NumbaEvaluator:
                     return result
             return general(q, m, out)
 
-        if self.fastcall:  # the same in C; what it does not take, it passes on to the closure
-            return _fastcall.Lean(self._jacobian_kernels, jacobian, ("frame", "reference", "out"), 2, 3, ("world", None))
         return jacobian
 
     def _jacobian(self, q, m, out=None) -> np.ndarray:
