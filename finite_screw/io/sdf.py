@@ -236,20 +236,16 @@ class _Reader:
     def limits(self, axis_el) -> tuple[float, float, float | None, float | None]:
         """``(lower, upper, velocity, effort)`` of an axis' ``<limit>``."""
         lim = axis_el.find("limit")
-        lo, hi, rates = -math.inf, math.inf, {"velocity": None, "effort": None}
-        if lim is not None:
-            for tag in ("lower", "upper"):
-                e = lim.find(tag)
-                if e is not None:
-                    v = _xml.number((e.text or "").strip(), _xml.where(e, self.label), SDFError, allow_inf=True)
-                    if abs(v) < _UNLIMITED:
-                        lo, hi = (v, hi) if tag == "lower" else (lo, v)
-            for tag in rates:
-                e = lim.find(tag)
-                if e is not None:
-                    v = _xml.number((e.text or "").strip(), _xml.where(e, self.label), SDFError, allow_inf=True)
-                    rates[tag] = v if 0 <= v < math.inf else None
-        return lo, hi, rates["velocity"], rates["effort"]
+
+        def value(tag):
+            e = lim.find(tag) if lim is not None else None
+            return None if e is None else _xml.number((e.text or "").strip(), _xml.where(e, self.label), SDFError,
+                                                      allow_inf=True)
+
+        lo, hi, velocity, effort = (value(tag) for tag in ("lower", "upper", "velocity", "effort"))
+        finite = lambda v: v is not None and abs(v) < _UNLIMITED  # noqa: E731
+        rate = lambda v: v if v is not None and 0 <= v < math.inf else None  # noqa: E731
+        return (lo if finite(lo) else -math.inf, hi if finite(hi) else math.inf, rate(velocity), rate(effort))
 
 
 def _source(source):
