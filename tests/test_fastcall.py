@@ -163,6 +163,53 @@ def test_every_call_form(fast):
     assert ev.jacobian(q, "panda_hand", out=out) is out and close(out, J_world)
 
 
+class _CountingArray(np.ndarray):
+    """An ``out=`` array that counts comparisons by value (``==``, ``!=``):
+    for a plain array each one is elementwise over the whole array."""
+
+    compared = 0
+
+    def __eq__(self, other):
+        type(self).compared += 1
+        return super().__eq__(other)
+
+    def __ne__(self, other):
+        type(self).compared += 1
+        return super().__ne__(other)
+
+    __hash__ = None
+
+
+@pytest.mark.parametrize("level", ["evaluator", "robot"])
+def test_an_out_array_is_never_compared_by_value(level):
+    """A call's own arguments are told from their defaults by identity (and
+    ``backend`` by str equality), never by ``==``: on an ``out=`` array that
+    is an elementwise comparison of the whole result, on every call."""
+    robot, tree, evs = load("panda")
+    r = Robot.from_urdf(urdf_text("panda"))
+    r.evaluator("auto")  # binds the Robot-level calls
+    Q = _q(robot, tree, 40, "uniform")
+    T_ref = robot.forward_kinematics(Q, backend="numpy")
+    J_ref = robot.jacobian(Q, "panda_hand", "world", backend="numpy")
+    _CountingArray.compared = 0
+    out_T = np.empty(T_ref.shape).view(_CountingArray)
+    out_J = np.empty(J_ref.shape).view(_CountingArray)
+    if level == "evaluator":
+        calls = [lambda: evs[True].forward_kinematics(Q, None, out_T), lambda: evs[True].forward_kinematics(Q, out=out_T),
+                 lambda: evs[True].jacobian(Q, "panda_hand", "world", out_J),
+                 lambda: evs[True].jacobian(Q, "panda_hand", out=out_J)]
+    else:
+        calls = [lambda: r.forward_kinematics(Q, out=out_T), lambda: r.forward_kinematics(Q, None, out=out_T),
+                 lambda: r.jacobian(Q, "panda_hand", out=out_J),
+                 lambda: r.jacobian(Q, "panda_hand", "world", backend="auto", out=out_J)]
+    for call in calls:
+        res = call()
+        ref = T_ref if res is out_T else J_ref
+        assert res is out_T or res is out_J
+        assert np.abs(np.asarray(res) - ref).max() <= TOL
+    assert _CountingArray.compared == 0
+
+
 def _error(call):
     """``(type, message)`` of what ``call`` raises; a wrong call's TypeError
     without the function's name (the C path passes it to a method, the

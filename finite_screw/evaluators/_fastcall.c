@@ -165,7 +165,8 @@ static PyTypeObject KernelType = {
    be passed by position, all by keyword) whose first n_key parameters after
    q pick a Kernel from the dict kernels (the value itself as the key if
    n_key is 1, else the tuple of the values). A call whose other parameters
-   are all their defaults (out=None, say), whose key is in kernels and whose
+   are all their defaults (the default object itself, or an equal str:
+   out=None, backend="auto"), whose key is in kernels and whose
    Kernel returns a result, returns it; every other call (another key, out=,
    an unhashable key, bad input, a wrong call) is passed on to general as it
    came, which does all the checking. defaults: one per name (the first
@@ -213,11 +214,11 @@ Lean_vectorcall(PyObject *self_, PyObject *const *args, size_t nargsf, PyObject 
     }
     for (Py_ssize_t i = self->n_key; i < n; i++) {  /* out=None, backend="auto", ... */
         PyObject *d = PyTuple_GET_ITEM(self->defaults, i - n_required);
-        if (values[i] != d) {
-            int same = PyObject_RichCompareBool(values[i], d, Py_EQ);
-            if (same < 0) PyErr_Clear();
-            if (same != 1) goto general;
-        }
+        /* Identity, or equal str (backend="auto"): never a comparison by value,
+           which for an array (out=) is elementwise over the whole array. */
+        if (values[i] != d && !(PyUnicode_CheckExact(values[i]) && PyUnicode_CheckExact(d)
+                                && PyUnicode_Compare(values[i], d) == 0))
+            goto general;
     }
     PyObject *kernel;
     if (self->n_key == 1) {
