@@ -12,6 +12,7 @@ must not leak references.
 
 from __future__ import annotations
 
+import gc
 import sys
 
 import numpy as np
@@ -289,6 +290,17 @@ def test_no_reference_leaks():
                 bad()
 
     calls()  # plans built
+    # The cyclic collector, freeing other tests' garbage mid-count, would move
+    # shared objects' counts (an interned frame name's): off while counting.
+    gc.collect()
+    gc.disable()
+    try:
+        _count_rounds(calls, q, Q2, Q40, nan, frame, reference, ev)
+    finally:
+        gc.enable()
+
+
+def _count_rounds(calls, q, Q2, Q40, nan, frame, reference, ev):
     watched = [q, Q2, Q40, nan, frame, reference, ev.forward_kinematics, ev.jacobian, ev._all,
                ev._jacobian_kernels[(frame, reference)]]
     before, none_before = [sys.getrefcount(x) for x in watched], sys.getrefcount(None)
