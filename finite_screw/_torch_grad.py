@@ -70,28 +70,18 @@ class FKGrad:
 
     def vjp_compiled(self, T_all: np.ndarray, G_rows: np.ndarray, first_row: np.ndarray, row_step: np.ndarray,
                      out_nodes: np.ndarray) -> np.ndarray:
-        """``dL/dq (B, nq)``; ``T_all (B, N, 4, 4)`` float64; the gradient of
+        """``dL/dq (B, nq)``; ``T_all (N, B, 4, 4)`` float64, frame-major; the gradient of
         the pose of ``out_nodes[m]`` at configuration ``b`` is
         ``G_rows[first_row[m] + b * row_step[m]]`` (``G_rows (R, 4, 4)``
         float64, any strides): a step of 0 is a gradient broadcast over the
         batch (that of a ``.sum()``), stored once (``gradient_rows``)."""
-        kernel = _compiled_kernel()
-        args = (np.ascontiguousarray(T_all, dtype=np.float64), G_rows, np.asarray(first_row, dtype=np.int64),
-                np.asarray(row_step, dtype=np.int64), out_nodes, self.parent, self.q_index, self.mult,
-                self.xi_local, self.nq)
-        if T_all.shape[0] >= PARALLEL_MIN_BATCH:
-            return kernel(*args)
-        import numba
-
-        # One thread: the backward runs right after torch's own OpenMP ops, whose
-        # threads are still spinning, and numba's pool contends with them
-        # (set_num_threads is per calling thread).
-        threads = numba.get_num_threads()
-        numba.set_num_threads(1)
-        try:
-            return kernel(*args)
-        finally:
-            numba.set_num_threads(threads)
+        # Below PARALLEL_MIN_BATCH the same pass compiled without threads: no
+        # parallel launch, no set_num_threads, and no contention with torch's
+        # OpenMP threads, still spinning after its own ops.
+        kernel = _compiled_kernel(parallel=T_all.shape[1] >= PARALLEL_MIN_BATCH)
+        return kernel(np.ascontiguousarray(T_all, dtype=np.float64), G_rows, np.asarray(first_row, dtype=np.int64),
+                      np.asarray(row_step, dtype=np.int64), out_nodes, self.parent, self.q_index, self.mult,
+                      self.xi_local, self.nq)
 
     # ------------------------------------------------------------------ torch
 
@@ -161,14 +151,16 @@ def stacked_gradient_rows(G) -> tuple:
     return rows.detach().to(torch.float64).numpy(), list(range(n)), [step] * n
 
 
-_KERNEL = None
-_prange = range  # numba.prange once the kernel is compiled
+_KERNELS: dict = {}  # parallel (bool) -> the compiled _fk_vjp
+_prange = range  # numba.prange once a kernel is compiled (range without parallel=True)
 
 
-def _compiled_kernel():
-    """The numba kernel, compiled on first use (numba imported here, not at import)."""
-    global _KERNEL, _prange
-    if _KERNEL is None:
+def _compiled_kernel(parallel: bool):
+    """``_fk_vjp`` compiled on first use, on numba's threads or on the calling
+    thread (numba imported here, not at import)."""
+    global _prange
+    kernel = _KERNELS.get(parallel)
+    if kernel is None:
         try:
             import numba
         except ImportError:  # pragma: no cover - exercised only without numba
@@ -176,16 +168,17 @@ def _compiled_kernel():
         _prange = numba.prange
         # FMA contraction only, as in evaluators/numba.py (1.06x on this pass at B = 1000); every
         # other IEEE rule kept.
-        _KERNEL = numba.njit(cache=True, parallel=True, fastmath={"contract"}, error_model="numpy")(_fk_vjp)
-    return _KERNEL
+        kernel = _KERNELS[parallel] = numba.njit(cache=True, parallel=parallel, nogil=True, fastmath={"contract"},
+                                                 error_model="numpy")(_fk_vjp)
+    return kernel
 
 
 def _fk_vjp(T, G_rows, first_row, row_step, out_nodes, parent, q_index, mult, xi_local,
             nq):  # pragma: no cover - compiled
-    """``dL/dq (B, nq)`` from all poses ``T (B, N, 4, 4)`` and the gradient
+    """``dL/dq (B, nq)`` from all poses ``T (N, B, 4, 4)`` and the gradient
     ``G_rows[first_row[m] + b * row_step[m]]`` of output node ``out_nodes[m]``
     at configuration ``b``. ``q_index[k] < 0``: node k has no 1-DoF joint."""
-    B, N = T.shape[0], T.shape[1]
+    N, B = T.shape[0], T.shape[1]
     n = out_nodes.shape[0]
     grad = np.zeros((B, nq))
     chunk = 64  # one scratch array per chunk of configurations, not per configuration
@@ -196,7 +189,7 @@ def _fk_vjp(T, G_rows, first_row, row_step, out_nodes, parent, q_index, mult, xi
             for m in range(n):
                 f = out_nodes[m]
                 g = G_rows[first_row[m] + b * row_step[m]]
-                t = T[b, f]
+                t = T[f, b]
                 # A_ij = sum_k G_ik T_jk; only the antisymmetric part of A[:3, :3]
                 # and A[:3, 3] = G[:3, 3] (T's last row is (0, 0, 0, 1)) are needed.
                 a01 = g[0, 0] * t[1, 0] + g[0, 1] * t[1, 1] + g[0, 2] * t[1, 2] + g[0, 3] * t[1, 3]
@@ -214,7 +207,7 @@ def _fk_vjp(T, G_rows, first_row, row_step, out_nodes, parent, q_index, mult, xi
             for k in range(N - 1, -1, -1):  # children after parents: reverse order sums subtrees
                 p = parent[k]
                 if q_index[k] >= 0:
-                    t = T[b, k]
+                    t = T[k, b]
                     wl0, wl1, wl2 = xi_local[k, 0], xi_local[k, 1], xi_local[k, 2]
                     vl0, vl1, vl2 = xi_local[k, 3], xi_local[k, 4], xi_local[k, 5]
                     w0 = t[0, 0] * wl0 + t[0, 1] * wl1 + t[0, 2] * wl2

@@ -219,6 +219,9 @@ class Robot:
         to write into (and return), as numpy's ``out=``; the memory limit
         does not apply to it. Reusing one array saves the allocation and, for
         results of tens of MB, the operating system's zeroing of fresh pages.
+        It may also be frame-major, a view with the frames axis first in
+        memory (``np.empty((F, B, 4, 4)).transpose(1, 0, 2, 3)``): each frame's
+        ``(B, 4, 4)`` poses contiguous, pytorch-kinematics' layout.
         """
         try:
             ev = self._evaluators[backend]

@@ -30,6 +30,7 @@ __all__ = [
     "MAX_BYTES_ENV",
     "check_out",
     "check_output_bytes",
+    "frames_first",
     "get_backend",
     "iter_chunks",
     "max_output_bytes",
@@ -128,10 +129,20 @@ def check_output_bytes(what: str, batch: tuple, inner: tuple) -> None:
         )
 
 
-def check_out(out, shape: tuple, q) -> np.ndarray:
+def frames_first(out: np.ndarray) -> np.ndarray:
+    """``np.moveaxis(out, -3, 0)`` of an FK result ``(..., K, 4, 4)`` (a view;
+    np.moveaxis costs a few microseconds more)."""
+    n = out.ndim
+    return out.transpose((n - 3,) + tuple(range(n - 3)) + (n - 2, n - 1))
+
+
+def check_out(out, shape: tuple, q, frame_major: bool = False) -> np.ndarray:
     """``out`` if it can take a result of ``shape`` (a writeable C-contiguous
     float64 array of exactly that shape, not overlapping ``q``), else
-    InvalidInputError naming what is wrong."""
+    InvalidInputError naming what is wrong. ``frame_major`` (FK's
+    ``(..., K, 4, 4)``): also a frame-major view, ``np.moveaxis(out, -3, 0)``
+    C-contiguous (each frame's ``(..., 4, 4)`` contiguous, as
+    pytorch-kinematics lays poses out)."""
     if not isinstance(out, np.ndarray):
         raise InvalidInputError(f"out: expected a numpy array of shape {shape} float64, got {type(out).__name__}")
     problems = []
@@ -140,7 +151,10 @@ def check_out(out, shape: tuple, q) -> np.ndarray:
     if out.dtype != np.float64:
         problems.append(f"dtype {out.dtype}, expected float64")
     if not out.flags.c_contiguous:
-        problems.append("not C-contiguous")
+        if not frame_major:
+            problems.append("not C-contiguous")
+        elif out.ndim < 3 or not frames_first(out).flags.c_contiguous:
+            problems.append("neither C-contiguous nor frame-major (np.moveaxis(out, -3, 0) C-contiguous)")
     if not out.flags.writeable:
         problems.append("read-only")
     if not problems and isinstance(q, np.ndarray) and np.may_share_memory(out, q):
@@ -165,7 +179,11 @@ def in_chunks(fn, q: np.ndarray, inner: tuple, what: str, *args, out=None) -> np
     result = np.empty((B,) + inner) if out is None else out.reshape((B,) + inner)
     for start in range(0, B, chunk):
         result[start:start + chunk] = fn(Q[start:start + chunk], *args)
-    return result.reshape(batch + inner) if out is None else out
+    if out is None:
+        return result.reshape(batch + inner)
+    if not np.shares_memory(result, out):  # the reshape of a strided out= copied
+        out[...] = result.reshape(out.shape)
+    return out
 
 
 def iter_chunks(method, q, chunk: int = 10_000, **kwargs):

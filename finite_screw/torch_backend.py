@@ -106,6 +106,7 @@ class TorchRobot:
         self._frame_node = tuple(int(n) for n in model.frame_node)
         self._all_frames = tuple(range(len(model.frame_names)))
         self._all_nodes = self._frame_node
+        self._node_cache: dict = {}  # frames tuple -> _nodes(frames)
         # Multi-DoF joints whose quaternion the input check looks at: (name, first q entry).
         self._quaternions = tuple((j.name, j.q_index + (3 if j.type == "floating" else 0))
                                   for j in model.joints if j.type in ("floating", "ball"))
@@ -193,8 +194,16 @@ class TorchRobot:
             return self._all_frames, self._all_nodes
         if isinstance(frames, (str, int, np.integer)):
             raise InvalidInputError(f"frames: expected a sequence of frame names or indices, got {frames!r}")
-        idx = tuple(self.model.frame_index(f) for f in frames)
-        return idx, tuple(self._frame_node[i] for i in idx)
+        # A tuple of names and ints seen before (the drop-in passes the same one
+        # each call); exact types only: 1.0 and True hash as 1 but are not frames.
+        cacheable = type(frames) is tuple and all(type(f) is str or type(f) is int for f in frames)
+        hit = self._node_cache.get(frames) if cacheable else None
+        if hit is None:
+            idx = tuple(self.model.frame_index(f) for f in frames)
+            hit = idx, tuple(self._frame_node[i] for i in idx)
+            if cacheable and len(self._node_cache) < 64:
+                self._node_cache[frames] = hit
+        return hit
 
     # ------------------------------------------------------------------ evaluation
 
@@ -289,10 +298,9 @@ class TorchRobot:
         return self._fast_grad is not None and qf.shape[0] > 0 and not _tracing(qf)
 
     def _compiled_poses(self, qf: torch.Tensor, frames: tuple) -> torch.Tensor:
-        """The compiled FK of ``frames`` from ``qf (B, nq)``, ``(B, K, 4, 4)``, no graph."""
-        T = self.robot.forward_kinematics(_numpy64(qf), None if frames == self._all_frames else frames,
-                                          backend="numba")
-        return torch.from_numpy(T).to(self.dtype)
+        """The compiled FK of ``frames`` from ``qf (B, nq)``, ``(B, K, 4, 4)``
+        (a view of the frame-major result, as on the plain path), no graph."""
+        return torch.from_numpy(_frame_major_fk(self, qf, frames)).to(self.dtype).transpose(0, 1)
 
     # ------------------------------------------------------------------ velocity, acceleration, Hessian
     # Robot's second-order family over tensors (finite_screw/evaluators/torch_second_order.py,
@@ -338,16 +346,15 @@ class _FastFK(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, q, tr, frames, split):
-        q64 = _numpy64(q)
         # The backward needs every node's pose (the joints' screws), not only the frames'.
-        T_all = tr.robot.forward_kinematics(q64, backend="numba")
+        T_all = _frame_major_fk(tr, q, tr._all_frames)  # (N, B, 4, 4)
         ctx.T_all, ctx.frames, ctx.tr, ctx.split = T_all, frames, tr, split
         ctx.save_for_backward(q)
         ctx.set_materialize_grads(False)  # a frame nobody used gets None, not a zero (B, 4, 4)
         T = torch.from_numpy(T_all).to(tr.dtype)
-        if split:
-            return T.unbind(1) if frames == tr._all_frames else tuple(T[:, f] for f in frames)
-        return T if frames == tr._all_frames else T[:, list(frames)]
+        if split:  # each frame's (B, 4, 4) contiguous
+            return T.unbind(0) if frames == tr._all_frames else tuple(T[f] for f in frames)
+        return (T if frames == tr._all_frames else T[list(frames)]).transpose(0, 1)
 
     @staticmethod
     def backward(ctx, *grads):
@@ -372,9 +379,21 @@ class _FastFK(torch.autograd.Function):
         except RuntimeError:
             # A batched G (vmap, autograd.functional.jacobian(vectorize=True)): numpy cannot take it.
             G = _stacked(used, ctx.split)
-            return (grad.vjp_torch(torch.from_numpy(ctx.T_all), G, nodes).to(tr.dtype),) + none[1:]
+            T_all = torch.from_numpy(ctx.T_all).transpose(0, 1)
+            return (grad.vjp_torch(T_all, G, nodes).to(tr.dtype),) + none[1:]
         g = grad.vjp_compiled(ctx.T_all, *rows, np.asarray(nodes, dtype=np.int64))
         return (torch.from_numpy(g).to(tr.dtype),) + none[1:]
+
+
+def _frame_major_fk(tr: TorchRobot, q: torch.Tensor, frames: tuple) -> np.ndarray:
+    """The compiled FK of ``frames`` from ``q (B, nq)``, frame-major ``(K, B,
+    4, 4)`` float64: pytorch-kinematics' layout, each frame's poses
+    contiguous (per-frame reductions, as in a loss, read them at full speed)."""
+    q64 = _numpy64(q)
+    T = np.empty((len(frames), q64.shape[0], 4, 4))
+    tr.robot.evaluator("numba").forward_kinematics(q64, None if frames == tr._all_frames else frames,
+                                                   T.transpose(1, 0, 2, 3))
+    return T
 
 
 def _stacked(used, split: bool) -> torch.Tensor:

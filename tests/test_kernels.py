@@ -623,13 +623,18 @@ def test_which_results_stream(monkeypatch):
 
     robot = _fresh_panda()
     seen = []
-    kernel = kernels._fk_serial
+    serial, part = kernels._fk_serial, kernels._fk_part
 
     def spy(Q, m, out, mode):
         seen.append(mode & kernels._STREAM)
-        return kernel(Q, m, out, mode)
+        return serial(Q, m, out, mode)
+
+    def spy_part(Q, start, stop, m, out, mode):  # a large batch's chunks (_fk_split)
+        seen.append(mode & kernels._STREAM)
+        return part(Q, start, stop, m, out, mode)
 
     monkeypatch.setattr(kernels, "_fk_serial", spy)
+    monkeypatch.setattr(kernels, "_fk_part", spy_part)
     per = len(robot.frame_names) * 128
     for ev, stream in ((robot.evaluator("numba"), True), (NumbaEvaluator(robot.model, stream=False), False)):
         for nbytes, use_out, expected in [(2**20, False, 0), (kernels.STREAM_MIN_BYTES, False, 1),
@@ -670,6 +675,8 @@ def test_split_batches_are_the_serial_bits(split_everything, case):
     assert np.array_equal(split.forward_kinematics(Q, frames), serial.forward_kinematics(Q, frames))
     out = np.full(T.shape, np.nan)
     assert split.forward_kinematics(Q, None, out) is out and np.array_equal(out, T)
+    frame_major = np.full((T.shape[1], T.shape[0], 4, 4), np.nan).transpose(1, 0, 2, 3)
+    assert split.forward_kinematics(Q, None, frame_major) is frame_major and np.array_equal(frame_major, T)
     streaming = NumbaEvaluator(robot.model, stream="always")
     kernels_min = kernels.STREAM_MIN_BYTES
     try:
@@ -777,7 +784,7 @@ def test_bad_out_is_refused_by_name(backend):
     bad = {
         "shape (4, 1, 4, 4), expected": np.empty((4, 1, 4, 4)),
         "dtype float32": np.empty(good, dtype=np.float32),
-        "not C-contiguous": np.empty((F, 4, 4, 4)).transpose(1, 0, 2, 3),
+        "neither C-contiguous nor frame-major": np.empty((4, F, 4, 8))[..., ::2],
         "read-only": read_only,
         "expected a numpy array": np.empty(good).tolist(),
     }
@@ -786,6 +793,9 @@ def test_bad_out_is_refused_by_name(backend):
         assert message.startswith("out:") and what in message, message
     message = _error(lambda: robot.jacobian(q, "panda_hand", backend=backend, out=np.empty((4, 6, robot.nv + 1))))
     assert message.startswith("out:") and "shape" in message
+    transposed = np.empty((6, 4, robot.nv)).transpose(1, 0, 2)  # frame-major is FK's layout only
+    message = _error(lambda: robot.jacobian(q, "panda_hand", backend=backend, out=transposed))
+    assert message.startswith("out:") and "not C-contiguous" in message
     # Overlapping the input would overwrite q while it is read.
     buf = np.zeros(4 * F * 16 + 4 * robot.nq)
     q_view = buf[:4 * robot.nq].reshape(4, robot.nq)
@@ -793,6 +803,29 @@ def test_bad_out_is_refused_by_name(backend):
     assert robot.forward_kinematics(q_view, backend=backend, out=out_view) is out_view  # disjoint: fine
     out_over = buf[:4 * F * 16].reshape(good)
     assert "overlaps q" in _error(lambda: robot.forward_kinematics(q_view, backend=backend, out=out_over))
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("batch", [(), (1,), (5,), (40,), (3, 17)], ids=lambda b: "x".join(map(str, b)) or "one")
+@pytest.mark.parametrize("case", ["panda", "tree_all_types", "random_tree"])
+def test_frame_major_out(case, batch, backend):
+    """``out=`` as a frame-major view (``np.moveaxis(out, -3, 0)``
+    C-contiguous, pytorch-kinematics' layout) takes the poses of every frame
+    and of a subset (with a repeat), to the numpy reference's 1e-13, lane
+    blocks and one configuration at a time alike."""
+    if backend == "numba" and not AVAILABLE:
+        pytest.skip("numba is not installed")
+    robot, tree, _, _ = load(case)
+    Q = configurations(robot, tree, max(1, int(np.prod(batch))), "uniform").reshape(batch + (robot.nq,))
+    T_ref = numpy_fk(robot, Q.reshape(-1, robot.nq)).reshape(batch + (len(robot.frame_names), 4, 4))
+    for frames in (None, [robot.frame_names[-1], 0, robot.frame_names[-1]]):
+        ref = T_ref if frames is None else T_ref[..., [robot.frame_index(f) for f in frames], :, :]
+        K = ref.shape[-3]
+        base = np.full((K,) + batch + (4, 4), np.nan)
+        out = np.moveaxis(base, 0, -3)
+        assert robot.forward_kinematics(Q, frames, backend=backend, out=out) is out
+        assert np.abs(out - ref).max() <= TOL
+        assert np.abs(np.moveaxis(base, 0, -3) - ref).max() <= TOL  # written in place, not into a copy
 
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])

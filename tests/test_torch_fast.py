@@ -294,3 +294,28 @@ def test_frame_poses_under_a_vectorized_jacobian():
     dT = [torch.autograd.functional.jacobian(lambda x, tr=tr: tr.frame_poses(x, idx)[0] + tr.frame_poses(x, idx)[2],
                                              q, vectorize=True) for tr in (fast, plain)]
     assert float((dT[0] - dT[1]).abs().max()) < 1e-10
+
+
+@pytest.mark.parametrize("grad", [False, True], ids=["no_grad", "grad"])
+@pytest.mark.parametrize("shape", ((5,), (3, 1, 2), (40,)))
+@pytest.mark.parametrize("case", ("panda", "pr2"))
+def test_frame_poses_are_contiguous_frame_by_frame(case, shape, grad):
+    """Each frame's poses are one contiguous ``(..., 4, 4)`` tensor, as
+    pytorch-kinematics' are (a per-frame reduction reads them at full
+    speed), on the fast path (frame-major compiled FK) and the plain path,
+    for every frame and a subset with a repeat; the values are the 4x4
+    products of ``reference_fk``."""
+    fast, plain = pair(case)
+    robot, names = model(case), model(case).frame_names
+    Q = configs(case, shape, "uniform", seed=12)
+    refs = [reference_fk(robot, tree(case), q, mimic=True) for q in Q.reshape(-1, robot.nq)]
+    for frames in (None, (names[-1], 0, names[-1])):
+        want = names if frames is None else [names[f] if isinstance(f, int) else f for f in frames]
+        for tr in (fast, plain):
+            q = torch.tensor(Q, requires_grad=grad)
+            poses = tr.frame_poses(q, frames)
+            assert len(poses) == len(want)
+            for T, name in zip(poses, want):
+                assert T.shape == shape + (4, 4) and T.is_contiguous(), (tr.fast, name)
+                ref = np.stack([r[name] for r in refs]).reshape(shape + (4, 4))
+                assert np.abs(T.detach().numpy() - ref).max() <= 1e-12, (tr.fast, name)

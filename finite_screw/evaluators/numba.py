@@ -132,7 +132,7 @@ from .._vec import as_float_array
 from ..errors import InvalidInputError
 from ..model import BALL, FIXED, FLOATING, PLANAR, PRISMATIC, REFERENCES, REVOLUTE, Model, check_reference
 from ..screw import FiniteScrew
-from ..settings import _SMALL_BYTES, check_out, check_output_bytes
+from ..settings import _SMALL_BYTES, check_out, check_output_bytes, frames_first
 
 try:  # the C call path of the lean calls (setup.py builds it where a C compiler is found)
     from . import _fastcall
@@ -180,7 +180,7 @@ _H_N, _H_L, _H_REF, _H_POLY, _H_BLOCKS, _H_NQ, _H_NV, _H_K = 0, 1, 2, 3, 4, 5, 6
 # Status codes the kernels return (any non-zero: bad input).
 _OK, _NONFINITE, _ZERO_QUATERNION = 0, 1, 2
 # The batch kernels' mode bits.
-_STREAM, _BLOCKS = 1, 2
+_STREAM, _BLOCKS, _FRAME_MAJOR = 1, 2, 4
 # Rows of a block's scratch S: cos, 2 sin, a joint value (3), the frame's pose (12), a Jacobian column (6).
 _SC, _POSE, _COL, _NS = 0, 3, 15, 21
 _REF_CODE = {name: i for i, name in enumerate(REFERENCES)}  # world 0, local 1, local_world_aligned 2
@@ -761,27 +761,27 @@ def _chain_block(Q, b0, nb, plan, P, H, S, Qt, poly):
 
 
 @_jit
-def _write_rows(flat, T, b0, nb, K):
-    """A block's poses (lane-last in ``T``) into ``out``'s rows, each
-    configuration's ``K`` 4x4 matrices in memory order."""
+def _write_rows(flat, T, b0, nb, K, step_b, step_k):
+    """A block's poses (lane-last in ``T``) into ``out``'s rows: the 4x4
+    matrix of configuration ``b``, slot ``k`` at ``flat[b * step_b + k *
+    step_k]`` (``(K * 16, 16)`` batch-major, ``(16, B * 16)`` frame-major)."""
     for b in range(nb):
-        o = (b0 + b) * K * 16
         for slot in range(K):
+            o = (b0 + b) * step_b + slot * step_k
             t = slot * 12 * LANES + b
             for e in range(12):
                 flat[o + e] = T[t + e * LANES]
             flat[o + 12], flat[o + 13], flat[o + 14], flat[o + 15] = 0.0, 0.0, 0.0, 1.0
-            o += 16
 
 
 @_jit
-def _write_rows_streaming(flat, T, b0, nb, K):
-    """``_write_rows`` with streaming stores (whole cache lines: each
-    configuration's rows are 16 K contiguous doubles). A second loop on
-    purpose: one loop testing a flag per store ran several times slower."""
+def _write_rows_streaming(flat, T, b0, nb, K, step_b, step_k):
+    """``_write_rows`` with streaming stores (whole cache lines: each 4x4
+    matrix is 16 contiguous doubles, two lines). A second loop on purpose:
+    one loop testing a flag per store ran several times slower."""
     for b in range(nb):
-        o = (b0 + b) * K * 16
         for slot in range(K):
+            o = (b0 + b) * step_b + slot * step_k
             t = slot * 12 * LANES + b
             for e in range(12):
                 _stream_store(flat, o + e, T[t + e * LANES])
@@ -789,7 +789,6 @@ def _write_rows_streaming(flat, T, b0, nb, K):
             _stream_store(flat, o + 13, 0.0)
             _stream_store(flat, o + 14, 0.0)
             _stream_store(flat, o + 15, 1.0)
-            o += 16
 
 
 @_jit_block
@@ -800,16 +799,21 @@ def _fk_range(Q, start, stop, m, out, mode):
     P, plan = _unpack(m)
     N, L, poly = P.shape[0], plan.shape[0], m[0, _H_POLY] != 0.0
     status = _OK
+    frame_major = (mode & _FRAME_MAJOR) != 0
     if (mode & _BLOCKS) == 0:
         H1, CS = _scratch_one(N, L)
         for b in range(start, stop):
             st = _chain_one(Q[b], plan, P, H1, CS, poly)
             status = max(status, st)
             if st != _NONFINITE:
-                _write_one(P, plan, H1, out[b])
+                if frame_major:
+                    _write_one(P, plan, H1, out[:, b])
+                else:
+                    _write_one(P, plan, H1, out[b])
         return status
     stream = (mode & _STREAM) != 0
-    K = out.shape[1]
+    K = out.shape[0] if frame_major else out.shape[1]
+    step_b, step_k = (16, out.shape[1] * 16) if frame_major else (K * 16, 16)
     T = np.empty(K * 12 * LANES)  # a block's poses, lane-last
     flat = out.reshape(out.size)
     H, S = _scratch_block(N)
@@ -833,9 +837,9 @@ def _fk_range(Q, start, stop, m, out, mode):
                 Rf, pf = _times_M(R, p, Mi)
                 _set_pose(Ts, 0, b, Rf, pf)
         if stream:
-            _write_rows_streaming(flat, T, b0, nb, K)
+            _write_rows_streaming(flat, T, b0, nb, K, step_b, step_k)
         else:
-            _write_rows(flat, T, b0, nb, K)
+            _write_rows(flat, T, b0, nb, K, step_b, step_k)
     if stream:
         _store_fence()
     return status
@@ -934,8 +938,15 @@ def _jacobian_one(q, m, out):
 
 @_kernel(int64(_Q, _MODEL, _OUT_FK, int64))
 def _fk_serial(Q, m, out, mode):
-    """``Q (B, nq)`` -> ``out (B, K, 4, 4)`` on the calling thread; a status code."""
+    """``Q (B, nq)`` -> ``out (B, K, 4, 4)`` (``mode & _FRAME_MAJOR``: ``out
+    (K, B, 4, 4)``) on the calling thread; a status code."""
     return _fk_range(Q, 0, Q.shape[0], m, out, mode)
+
+
+@_kernel(int64(_Q, int64, int64, _MODEL, _OUT_FK, int64))
+def _fk_part(Q, start, stop, m, out, mode):
+    """``_fk_serial`` of configurations ``start .. stop-1`` only (``_fk_split``'s chunks)."""
+    return _fk_range(Q, start, stop, m, out, mode)
 
 
 @_kernel(int64(_Q, _MODEL, _OUT_J, int64))
@@ -1066,8 +1077,8 @@ def _helper_pool():
     return _helpers[1:]
 
 
-def _fk_split(kernel, Q, m, out, mode):
-    """``kernel(Q, m, out, mode)`` (``_fk_serial``), the same bits, computed
+def _fk_split(Q, m, out, mode):
+    """``_fk_serial(Q, m, out, mode)``, the same bits, computed
     by the calling thread and the helpers together. Each thread takes the
     next chunk until none is left: a share of what remains (``1 / (2
     threads)`` of it, at least ``SPLIT_CHUNK`` configurations, whole lane
@@ -1079,7 +1090,7 @@ def _fk_split(kernel, Q, m, out, mode):
     status of any chunk; an exception in any thread is raised here."""
     pool, n = _helper_pool()
     if pool is None:
-        return _call(kernel, Q, m, out, mode)
+        return _call(_fk_serial, Q, m, out, mode)
     if not Q.flags.writeable:  # see _call: one copy for all chunks
         Q = Q.copy()
     B, share = Q.shape[0], 2 * (n + 1) * LANES
@@ -1094,7 +1105,7 @@ def _fk_split(kernel, Q, m, out, mode):
                 stop = taken[0] = min(B, start + max(SPLIT_CHUNK, -(-(B - start) // share) * LANES))
             if start >= B:
                 return status
-            status = max(status, kernel(Q[start:stop], m, out[start:stop], mode))
+            status = max(status, _fk_part(Q, start, stop, m, out, mode))
 
     helpers = [pool.submit(chunks) for _ in range(n)]
     status = _OK
@@ -1248,16 +1259,24 @@ class NumbaEvaluator:
         if out is None:
             check_output_bytes("forward_kinematics", batch, inner)
         else:
-            check_out(out, batch + inner, q)
+            check_out(out, batch + inner, q, frame_major=True)
         Q = q.reshape(math.prod(batch), self.nq)
         B = Q.shape[0]
         direct = out is not None and index is None  # the kernel writes into the caller's array
-        result = out.reshape((B, K, 4, 4)) if direct else np.empty((B, K, 4, 4))
+        # A caller's frame-major out= (check_out): the kernel writes its memory as (K, B, 4, 4).
+        frame_major = direct and not out.flags.c_contiguous
+        if not direct:
+            result = np.empty((B, K, 4, 4))
+        else:
+            result = frames_first(out).reshape((K, B, 4, 4)) if frame_major else out.reshape((B, K, 4, 4))
         stream = (self.stream is not False and result.nbytes >= STREAM_MIN_BYTES
                   and (direct or result.nbytes < FRESH_PAGES_BYTES or self.stream == "always"))
-        mode = (_STREAM if stream else 0) | self._mode(B)
-        run = _fk_split if self.threads and result.nbytes >= SPLIT_MIN_BYTES else _call
-        if run(_fk_serial, Q, m, result, mode):
+        mode = (_STREAM if stream else 0) | (_FRAME_MAJOR if frame_major else 0) | self._mode(B)
+        if self.threads and result.nbytes >= SPLIT_MIN_BYTES:
+            status = _fk_split(Q, m, result, mode)
+        else:
+            status = _call(_fk_serial, Q, m, result, mode)
+        if status:
             self._raise(q)
         if direct:
             return out

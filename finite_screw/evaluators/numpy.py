@@ -198,7 +198,7 @@ class NumpyEvaluator:
         q = self.check_q(q)
         shape = q.shape[:-1] + (len(nodes), 4, 4)
         if out is not None:
-            check_out(out, shape, q)
+            check_out(out, shape, q, frame_major=True)
         return in_chunks(lambda qc: poses(self.model, qc, nodes), q, shape[q.ndim - 1:],
                          "forward_kinematics", out=out)
 
