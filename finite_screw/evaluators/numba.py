@@ -67,7 +67,7 @@ paying off, and the switch that turns it off for that row:
   alone): FK results of ``SPLIT_MIN_BYTES`` or more are computed by the
   caller and one helper thread (``_fk_split``), which take chunks of whole
   lane blocks in turn (shrinking towards the end), each a call of the
-  serial kernel on its rows, so the bits are the serial call's. Plain
+  serial kernel on its rows (``_fk_part``), so the bits are the serial call's. Plain
   Python threads, not numba's: an idle helper sleeps (OpenMP's threads
   spin), and a descheduled thread holds the call up by a small chunk, not
   by half the batch.
@@ -98,6 +98,10 @@ the GIL (``nogil``), so threads calling one robot, or several, run them side
 by side (the one-configuration kernels keep it: they are too short for it to
 pay). The helper thread of ``_fk_split`` serves one call at a time; a call
 that finds it busy runs all its chunks itself.
+
+Output layout. FK writes ``(B, K, 4, 4)``, or with ``mode & _FRAME_MAJOR``
+(a caller's frame-major ``out=``: the torch path, pytorch-kinematics'
+layout) ``(K, B, 4, 4)``: the same write loop with other strides.
 
 Layout. A model is packed, per plan, into one float64 array of ``_NP``
 columns: a header row ``(N, L, reference, polynomial sin/cos, blocks)``, the
