@@ -895,7 +895,7 @@ def test_bench_writes_its_reports(tmp_path, monkeypatch):
     from finite_screw.validation import bench
 
     for name, value in (("BLOCK_S", 1e-4), ("PAIR_S", 0.0), ("LARGE", 300), ("LOOP_CAP", 40),
-                        ("TORCH_BATCH", 20)):
+                        ("TORCH_BATCH", 20), ("FRAME_MAJOR_BATCH", 20)):
         monkeypatch.setattr(bench, name, value)
     monkeypatch.setattr(bench, "COMPLICATIONS", (("lane blocks", {}, {"blocks": False}, "fk", 64, False),
                                                  ("streaming stores", {}, {"stream": False}, "fk", 64, True),
@@ -917,6 +917,7 @@ def test_bench_writes_its_reports(tmp_path, monkeypatch):
     sections = {r["section"] for r in rows}
     assert {"small batches", "batch 1e4"} <= sections
     assert "complications" in sections or not AVAILABLE
+    assert any("frame-major" in r["note"] for r in rows) or not AVAILABLE or torch is None
     small = {(r["quantity"], r["batch"]) for r in rows if r["section"] == "small batches"}
     assert small == {(q, b) for q in ("fk", "jacobian") for b in ("(nq,)", "(1, nq)", "(3, nq)")}
     assert all(r["ratio"] > 0 and r["a_us"] > 0 and r["b_us"] > 0 and r["repeats"] >= 2 for r in rows)

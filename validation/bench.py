@@ -43,7 +43,9 @@ robots load with ``mimic=False`` so that all systems evaluate the same joints):
    plain variant built from the same source with it off
    (``finite_screw.evaluators.numba.NumbaEvaluator(model, blocks=False |
    sincos="libm" | stream=False | stream="always" | threads=False |
-   fastcall=False)``). The gain is the median of without / with.
+   fastcall=False)``). The gain is the median of without / with. One row
+   times the frame-major FK layout (the torch path's) against the
+   batch-major one, both followed by a torch ``.sum()`` per frame.
 
 Only public names are used: ``Robot``, ``Robot.evaluator``,
 ``NumbaEvaluator``'s variants, the drop-in's and pytorch-kinematics' APIs, and
@@ -302,7 +304,40 @@ def _complications(name, robot, Q, ee, quantities, repeats, progress):
                          need=EARNS, note=label))
         progress(f"  {name} {label:52s} {quantity:8s} {shape:16s} gain {p['ratio']:.3f}")
         del a, b
+    if "fk" in quantities:
+        rows += _frame_major_row(name, robot, Q, repeats, progress)
     return rows
+
+
+#: The frame-major row's batch: the torch section's.
+FRAME_MAJOR_BATCH = 1000
+
+
+def _frame_major_row(name, robot, Q, repeats, progress):
+    """The frame-major FK layout (``_FRAME_MAJOR``, the torch fast path's):
+    FK then one torch ``.sum()`` per frame, as a loss over the drop-in's
+    poses reads them, each frame contiguous against strided views of the
+    batch-major result; both into fresh arrays, as the torch path's are."""
+    try:
+        import torch
+    except ImportError:
+        return []
+    ev, F, B = robot.evaluator("numba"), len(robot.frame_names), FRAME_MAJOR_BATCH
+    Qb = np.ascontiguousarray(_rows(Q, B))
+
+    def frame_major():
+        T = np.empty((F, B, 4, 4))
+        ev.forward_kinematics(Qb, None, T.transpose(1, 0, 2, 3))
+        return [p.sum() for p in torch.from_numpy(T).unbind(0)]
+
+    def batch_major():
+        return [p.sum() for p in torch.from_numpy(ev.forward_kinematics(Qb)).unbind(1)]
+
+    label = "frame-major poses (_FRAME_MAJOR; FK, then a torch .sum() per frame)"
+    p = pair(frame_major, B, batch_major, B, repeats)
+    progress(f"  {name} {label:52s} fk       ({B}, nq)      gain {p['ratio']:.3f}")
+    return [_row("complications", name, "fk", f"({B}, nq)", "with (frame-major out=)", "without (batch-major)", p,
+                 need=EARNS, note=label)]
 
 
 def _rows(Q, n):
