@@ -106,7 +106,6 @@ class TorchRobot:
         self._frame_node = tuple(int(n) for n in model.frame_node)
         self._all_frames = tuple(range(len(model.frame_names)))
         self._all_nodes = self._frame_node
-        self._node_cache: dict = {}  # frames tuple -> _nodes(frames)
         # Multi-DoF joints whose quaternion the input check looks at: (name, first q entry).
         self._quaternions = tuple((j.name, j.q_index + (3 if j.type == "floating" else 0))
                                   for j in model.joints if j.type in ("floating", "ball"))
@@ -194,16 +193,8 @@ class TorchRobot:
             return self._all_frames, self._all_nodes
         if isinstance(frames, (str, int, np.integer)):
             raise InvalidInputError(f"frames: expected a sequence of frame names or indices, got {frames!r}")
-        # A tuple of names and ints seen before (the drop-in passes the same one
-        # each call); exact types only: 1.0 and True hash as 1 but are not frames.
-        cacheable = type(frames) is tuple and all(type(f) is str or type(f) is int for f in frames)
-        hit = self._node_cache.get(frames) if cacheable else None
-        if hit is None:
-            idx = tuple(self.model.frame_index(f) for f in frames)
-            hit = idx, tuple(self._frame_node[i] for i in idx)
-            if cacheable and len(self._node_cache) < 64:
-                self._node_cache[frames] = hit
-        return hit
+        idx = tuple(self.model.frame_index(f) for f in frames)
+        return idx, tuple(self._frame_node[i] for i in idx)
 
     # ------------------------------------------------------------------ evaluation
 
