@@ -918,6 +918,9 @@ def test_bench_writes_its_reports(tmp_path, monkeypatch):
     assert {"small batches", "batch 1e4"} <= sections
     assert "complications" in sections or not AVAILABLE
     assert any("frame-major" in r["note"] for r in rows) or not AVAILABLE or torch is None
+    torch_rows = [r for r in rows if r["section"] == "torch"]
+    assert not torch_rows or {r["quantity"] for r in torch_rows} == {"fk", "jacobian", "fk + backward"}
+    assert not torch_rows or any(r["a"] == "the loss alone (no kinematics)" and "need" not in r for r in torch_rows)
     small = {(r["quantity"], r["batch"]) for r in rows if r["section"] == "small batches"}
     assert small == {(q, b) for q in ("fk", "jacobian") for b in ("(nq,)", "(1, nq)", "(3, nq)")}
     assert all(r["ratio"] > 0 and r["a_us"] > 0 and r["b_us"] > 0 and r["repeats"] >= 2 for r in rows)

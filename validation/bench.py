@@ -415,7 +415,57 @@ def _torch_rows(name, path, robot, Q, ee, repeats, progress, notes):
         rows.append(_row("torch", name, quantity, TORCH_BATCH, "finite-screw drop-in (torch, float64 CPU)",
                          "pytorch-kinematics (float64 CPU)", p, need=10.0))
         progress(f"  {name} torch {quantity:14s} B={TORCH_BATCH}: {p['ratio']:.2f}x")
+    p = pair(_loss_alone(torch, chains["finite-screw drop-in"], th), TORCH_BATCH, ours["fk + backward"],
+             TORCH_BATCH, repeats)
+    rows.append(_row("torch", name, "fk + backward", TORCH_BATCH, "the loss alone (no kinematics)",
+                     "finite-screw drop-in (torch, float64 CPU)", p,
+                     note="ratio: the drop-in / the loss alone, a floor that neither system can go below"))
+    progress(f"  {name} torch fk + backward B={TORCH_BATCH} / the loss alone: {p['ratio']:.2f}")
     return rows
+
+
+class _Pose:
+    """What the loss reads of a pose: ``get_matrix()`` (the floor's Transform3d)."""
+
+    __slots__ = ("matrix",)
+
+    def __init__(self, matrix):
+        self.matrix = matrix
+
+    def get_matrix(self):
+        return self.matrix
+
+
+def _loss_alone(torch, chain, th):
+    """The ``fk + backward`` row's work without the kinematics: one
+    contiguous ``(B, 4, 4)`` pose per frame, views of one frame-major
+    tensor, through an autograd node that computes nothing (the poses were
+    computed once, the gradient is zero), then the same sum of ``.sum()``s
+    and its backward."""
+    t_all = th(chain.get_joint_parameter_names())
+    with torch.no_grad():
+        poses = chain.forward_kinematics(t_all)
+        names = list(poses)
+        P = torch.stack([poses[n].get_matrix() for n in names])  # (F, B, 4, 4)
+    zero = torch.zeros_like(t_all)
+
+    class Precomputed(torch.autograd.Function):
+        @staticmethod
+        def forward(ctx, q):
+            ctx.set_materialize_grads(False)
+            return P.unbind(0)
+
+        @staticmethod
+        def backward(ctx, *grads):
+            return zero
+
+    def loss_alone():
+        t = t_all.clone().requires_grad_(True)
+        out = {n: _Pose(T) for n, T in zip(names, Precomputed.apply(t))}
+        sum(p.get_matrix().sum() for p in out.values()).backward()
+        return t.grad
+
+    return loss_alone
 
 
 # --------------------------------------------------------------------------
