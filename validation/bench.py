@@ -37,7 +37,9 @@ robots load with ``mimic=False`` so that all systems evaluate the same joints):
    pytorch-kinematics itself, the same calls on both: ``forward_kinematics``,
    ``SerialChain.jacobian``, and FK followed by a backward pass of the sum of
    every pose (>= 10x each). ``--torch-threads N`` sets torch's thread
-   count for both (recorded in the notes).
+   count for both (recorded in the notes). A last row times that loss
+   alone, through an autograd node that computes nothing: a floor for the
+   FK + backward row that neither system can go below.
 4. **Complications**: the compiled evaluator keeps a complication only if
    it earns >= 15% (``EARNS``) at the batch sizes it targets against the
    plain variant built from the same source with it off
