@@ -181,7 +181,7 @@ def in_chunks(fn, q: np.ndarray, inner: tuple, what: str, *args, out=None) -> np
         result[start:start + chunk] = fn(Q[start:start + chunk], *args)
     if out is None:
         return result.reshape(batch + inner)
-    if not np.shares_memory(result, out):  # the reshape of a strided out= copied
+    if not np.may_share_memory(result, out):  # the reshape of a strided out= copied (a view or a copy: bounds tell)
         out[...] = result.reshape(out.shape)
     return out
 
