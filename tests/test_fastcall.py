@@ -196,9 +196,9 @@ def test_an_out_array_is_never_compared_by_value(level):
     out_T = np.empty(T_ref.shape).view(_CountingArray)
     out_J = np.empty(J_ref.shape).view(_CountingArray)
     if level == "evaluator":
-        calls = [lambda: evs[True].forward_kinematics(Q, None, out_T), lambda: evs[True].forward_kinematics(Q, out=out_T),
-                 lambda: evs[True].jacobian(Q, "panda_hand", "world", out_J),
-                 lambda: evs[True].jacobian(Q, "panda_hand", out=out_J)]
+        ev = evs[True]
+        calls = [lambda: ev.forward_kinematics(Q, None, out_T), lambda: ev.forward_kinematics(Q, out=out_T),
+                 lambda: ev.jacobian(Q, "panda_hand", "world", out_J), lambda: ev.jacobian(Q, "panda_hand", out=out_J)]
     else:
         calls = [lambda: r.forward_kinematics(Q, out=out_T), lambda: r.forward_kinematics(Q, None, out=out_T),
                  lambda: r.jacobian(Q, "panda_hand", out=out_J),
