@@ -26,7 +26,6 @@ each frame to its node; evaluators compute per node.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from .._vec import as_float_array, cross3, dot
 from ..errors import InvalidInputError
-from ..model import BALL, BASIS, FIXED, FLOATING, ONE_DOF, PLANAR, PRISMATIC, REVOLUTE, WIDTHS, Model, check_reference
+from ..model import BALL, BASIS, FIXED, FLOATING, ONE_DOF, PLANAR, REVOLUTE, WIDTHS, Model, check_reference
 from ..screw import FiniteScrew, _normalize, _product
 from ..settings import check_out, in_chunks
 
