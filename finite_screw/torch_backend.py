@@ -27,8 +27,8 @@ Paths:
   planar or ball joint, whose quaternion / angle coordinates would need the
   chart map from velocities to ``q``) and every node is a frame,
   ``forward_kinematics`` (and ``frame_poses``) runs the compiled evaluator
-  (``Robot.forward_kinematics(..., backend="numba")``) inside a
-  ``torch.autograd.Function`` whose backward is exact:
+  (``Robot.evaluator("numba")``, into a frame-major ``out=``: each frame's
+  poses contiguous) inside a ``torch.autograd.Function`` whose backward is exact:
   ``dL/dq_k = sum_{f below k} <G_f T_f^T, hat(xi_k)>`` (``_torch_grad.py``).
   The backward is one compiled pass; when a graph of the gradient is asked
   for (``create_graph=True``: a Hessian, a gradient penalty) it is the same

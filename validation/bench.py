@@ -405,7 +405,7 @@ def _torch_rows(name, path, robot, Q, ee, repeats, progress, notes):
         def fk_backward():
             t = t_all.clone().requires_grad_(True)
             poses = chain.forward_kinematics(t)
-            sum(p.get_matrix().sum() for p in poses.values()).backward()
+            _loss(poses).backward()
             return t.grad
 
         return {"fk": fk, "jacobian": jac, "fk + backward": fk_backward}
@@ -424,6 +424,11 @@ def _torch_rows(name, path, robot, Q, ee, repeats, progress, notes):
                      note="ratio: the drop-in / the loss alone, a floor that neither system can go below"))
     progress(f"  {name} torch fk + backward B={TORCH_BATCH} / the loss alone: {p['ratio']:.2f}")
     return rows
+
+
+def _loss(poses: dict):
+    """The ``fk + backward`` row's loss: the sum of every pose's entries."""
+    return sum(p.get_matrix().sum() for p in poses.values())
 
 
 class _Pose:
@@ -464,7 +469,7 @@ def _loss_alone(torch, chain, th):
     def loss_alone():
         t = t_all.clone().requires_grad_(True)
         out = {n: _Pose(T) for n, T in zip(names, Precomputed.apply(t))}
-        sum(p.get_matrix().sum() for p in out.values()).backward()
+        _loss(out).backward()
         return t.grad
 
     return loss_alone
