@@ -34,13 +34,7 @@ import numpy as np
 
 from .model import ONE_DOF, Model
 
-__all__ = ["FKGrad", "PARALLEL_MIN_BATCH", "gradient_rows", "stacked_gradient_rows"]
-
-#: The compiled backward runs on numba's threads from this batch size up, on
-#: the calling thread below: in a forward + backward pass at batch 1000 on
-#: panda (2 shared cores) the threaded pass made the whole step ~3x slower
-#: (measured side by side; the note in ``FKGrad.vjp_compiled`` says why).
-PARALLEL_MIN_BATCH = 32768
+__all__ = ["FKGrad", "gradient_rows", "stacked_gradient_rows"]
 
 
 class FKGrad:
@@ -75,13 +69,13 @@ class FKGrad:
         ``G_rows[first_row[m] + b * row_step[m]]`` (``G_rows (R, 4, 4)``
         float64, any strides): a step of 0 is a gradient broadcast over the
         batch (that of a ``.sum()``), stored once (``gradient_rows``)."""
-        # Below PARALLEL_MIN_BATCH the same pass compiled without threads: no
-        # parallel launch, no set_num_threads, and no contention with torch's
-        # OpenMP threads, still spinning after its own ops.
-        kernel = _compiled_kernel(parallel=T_all.shape[1] >= PARALLEL_MIN_BATCH)
-        return kernel(np.ascontiguousarray(T_all, dtype=np.float64), G_rows, np.asarray(first_row, dtype=np.int64),
-                      np.asarray(row_step, dtype=np.int64), out_nodes, self.parent, self.q_index, self.mult,
-                      self.xi_local, self.nq)
+        # On the calling thread: numba's threads made a forward + backward
+        # pass at batch 1000 on panda ~3x slower (2 shared cores, and torch's
+        # OpenMP threads still spinning after its own ops), and did not pay
+        # at batch 32768 either.
+        return _compiled_kernel()(np.ascontiguousarray(T_all, dtype=np.float64), G_rows,
+                                  np.asarray(first_row, dtype=np.int64), np.asarray(row_step, dtype=np.int64),
+                                  out_nodes, self.parent, self.q_index, self.mult, self.xi_local, self.nq)
 
     # ------------------------------------------------------------------ torch
 
@@ -151,26 +145,21 @@ def stacked_gradient_rows(G) -> tuple:
     return rows.detach().to(torch.float64).numpy(), list(range(n)), [step] * n
 
 
-_KERNELS: dict = {}  # parallel (bool) -> the compiled _fk_vjp
-_prange = range  # numba.prange once a kernel is compiled (range without parallel=True)
+_KERNEL = None  # the compiled _fk_vjp
 
 
-def _compiled_kernel(parallel: bool):
-    """``_fk_vjp`` compiled on first use, on numba's threads or on the calling
-    thread (numba imported here, not at import)."""
-    global _prange
-    kernel = _KERNELS.get(parallel)
-    if kernel is None:
+def _compiled_kernel():
+    """``_fk_vjp`` compiled on first use (numba imported here, not at import)."""
+    global _KERNEL
+    if _KERNEL is None:
         try:
             import numba
         except ImportError:  # pragma: no cover - exercised only without numba
             raise ImportError("the compiled FK backward needs numba: pip install 'finite-screw[fast]'") from None
-        _prange = numba.prange
         # FMA contraction only, as in evaluators/numba.py (1.06x on this pass at B = 1000); every
         # other IEEE rule kept.
-        kernel = _KERNELS[parallel] = numba.njit(cache=True, parallel=parallel, nogil=True, fastmath={"contract"},
-                                                 error_model="numpy")(_fk_vjp)
-    return kernel
+        _KERNEL = numba.njit(cache=True, nogil=True, fastmath={"contract"}, error_model="numpy")(_fk_vjp)
+    return _KERNEL
 
 
 def _fk_vjp(T, G_rows, first_row, row_step, out_nodes, parent, q_index, mult, xi_local,
@@ -181,45 +170,49 @@ def _fk_vjp(T, G_rows, first_row, row_step, out_nodes, parent, q_index, mult, xi
     N, B = T.shape[0], T.shape[1]
     n = out_nodes.shape[0]
     grad = np.zeros((B, nq))
-    chunk = 64  # one scratch array per chunk of configurations, not per configuration
-    for start in _prange((B + chunk - 1) // chunk):
-        S = np.empty((N, 6))  # per node: subtree sum of (alpha(A_f), A_f[:3, 3])
-        for b in range(start * chunk, min(B, start * chunk + chunk)):
-            S[:] = 0.0
-            for m in range(n):
-                f = out_nodes[m]
-                g = G_rows[first_row[m] + b * row_step[m]]
-                t = T[f, b]
-                # A_ij = sum_k G_ik T_jk; only the antisymmetric part of A[:3, :3]
-                # and A[:3, 3] = G[:3, 3] (T's last row is (0, 0, 0, 1)) are needed.
-                a01 = g[0, 0] * t[1, 0] + g[0, 1] * t[1, 1] + g[0, 2] * t[1, 2] + g[0, 3] * t[1, 3]
-                a10 = g[1, 0] * t[0, 0] + g[1, 1] * t[0, 1] + g[1, 2] * t[0, 2] + g[1, 3] * t[0, 3]
-                a02 = g[0, 0] * t[2, 0] + g[0, 1] * t[2, 1] + g[0, 2] * t[2, 2] + g[0, 3] * t[2, 3]
-                a20 = g[2, 0] * t[0, 0] + g[2, 1] * t[0, 1] + g[2, 2] * t[0, 2] + g[2, 3] * t[0, 3]
-                a12 = g[1, 0] * t[2, 0] + g[1, 1] * t[2, 1] + g[1, 2] * t[2, 2] + g[1, 3] * t[2, 3]
-                a21 = g[2, 0] * t[1, 0] + g[2, 1] * t[1, 1] + g[2, 2] * t[1, 2] + g[2, 3] * t[1, 3]
-                S[f, 0] += a21 - a12
-                S[f, 1] += a02 - a20
-                S[f, 2] += a10 - a01
-                S[f, 3] += g[0, 3]
-                S[f, 4] += g[1, 3]
-                S[f, 5] += g[2, 3]
-            for k in range(N - 1, -1, -1):  # children after parents: reverse order sums subtrees
-                p = parent[k]
-                if q_index[k] >= 0:
-                    t = T[k, b]
-                    wl0, wl1, wl2 = xi_local[k, 0], xi_local[k, 1], xi_local[k, 2]
-                    vl0, vl1, vl2 = xi_local[k, 3], xi_local[k, 4], xi_local[k, 5]
-                    w0 = t[0, 0] * wl0 + t[0, 1] * wl1 + t[0, 2] * wl2
-                    w1 = t[1, 0] * wl0 + t[1, 1] * wl1 + t[1, 2] * wl2
-                    w2 = t[2, 0] * wl0 + t[2, 1] * wl1 + t[2, 2] * wl2
-                    px, py, pz = t[0, 3], t[1, 3], t[2, 3]
-                    v0 = t[0, 0] * vl0 + t[0, 1] * vl1 + t[0, 2] * vl2 + py * w2 - pz * w1
-                    v1 = t[1, 0] * vl0 + t[1, 1] * vl1 + t[1, 2] * vl2 + pz * w0 - px * w2
-                    v2 = t[2, 0] * vl0 + t[2, 1] * vl1 + t[2, 2] * vl2 + px * w1 - py * w0
-                    grad[b, q_index[k]] += mult[k] * (w0 * S[k, 0] + w1 * S[k, 1] + w2 * S[k, 2]
-                                                      + v0 * S[k, 3] + v1 * S[k, 4] + v2 * S[k, 5])
-                if p >= 0:
-                    for c in range(6):
-                        S[p, c] += S[k, c]
+    S = np.empty((N, 6))  # per node: subtree sum of (alpha(A_f), A_f[:3, 3])
+    for b in range(B):
+        S[:] = 0.0
+        for m in range(n):
+            f = out_nodes[m]
+            g = G_rows[first_row[m] + b * row_step[m]]
+            t = T[f, b]
+            # A_ij = sum_k G_ik T_jk; only the antisymmetric part of A[:3, :3]
+            # and A[:3, 3] = G[:3, 3] (T's last row is (0, 0, 0, 1)) are needed.
+            a01 = g[0, 0] * t[1, 0] + g[0, 1] * t[1, 1] + g[0, 2] * t[1, 2] + g[0, 3] * t[1, 3]
+            a10 = g[1, 0] * t[0, 0] + g[1, 1] * t[0, 1] + g[1, 2] * t[0, 2] + g[1, 3] * t[0, 3]
+            a02 = g[0, 0] * t[2, 0] + g[0, 1] * t[2, 1] + g[0, 2] * t[2, 2] + g[0, 3] * t[2, 3]
+            a20 = g[2, 0] * t[0, 0] + g[2, 1] * t[0, 1] + g[2, 2] * t[0, 2] + g[2, 3] * t[0, 3]
+            a12 = g[1, 0] * t[2, 0] + g[1, 1] * t[2, 1] + g[1, 2] * t[2, 2] + g[1, 3] * t[2, 3]
+            a21 = g[2, 0] * t[1, 0] + g[2, 1] * t[1, 1] + g[2, 2] * t[1, 2] + g[2, 3] * t[1, 3]
+            S[f, 0] += a21 - a12
+            S[f, 1] += a02 - a20
+            S[f, 2] += a10 - a01
+            S[f, 3] += g[0, 3]
+            S[f, 4] += g[1, 3]
+            S[f, 5] += g[2, 3]
+        for k in range(N - 1, -1, -1):  # children after parents: reverse order sums subtrees
+            # The node's sums in locals, added to the parent's row one by one
+            # (faster than a loop over the six, which reloads them).
+            s0, s1, s2, s3, s4, s5 = S[k, 0], S[k, 1], S[k, 2], S[k, 3], S[k, 4], S[k, 5]
+            if q_index[k] >= 0:
+                t = T[k, b]
+                wl0, wl1, wl2 = xi_local[k, 0], xi_local[k, 1], xi_local[k, 2]
+                vl0, vl1, vl2 = xi_local[k, 3], xi_local[k, 4], xi_local[k, 5]
+                w0 = t[0, 0] * wl0 + t[0, 1] * wl1 + t[0, 2] * wl2
+                w1 = t[1, 0] * wl0 + t[1, 1] * wl1 + t[1, 2] * wl2
+                w2 = t[2, 0] * wl0 + t[2, 1] * wl1 + t[2, 2] * wl2
+                px, py, pz = t[0, 3], t[1, 3], t[2, 3]
+                v0 = t[0, 0] * vl0 + t[0, 1] * vl1 + t[0, 2] * vl2 + py * w2 - pz * w1
+                v1 = t[1, 0] * vl0 + t[1, 1] * vl1 + t[1, 2] * vl2 + pz * w0 - px * w2
+                v2 = t[2, 0] * vl0 + t[2, 1] * vl1 + t[2, 2] * vl2 + px * w1 - py * w0
+                grad[b, q_index[k]] += mult[k] * (w0 * s0 + w1 * s1 + w2 * s2 + v0 * s3 + v1 * s4 + v2 * s5)
+            p = parent[k]
+            if p >= 0:
+                S[p, 0] += s0
+                S[p, 1] += s1
+                S[p, 2] += s2
+                S[p, 3] += s3
+                S[p, 4] += s4
+                S[p, 5] += s5
     return grad

@@ -42,7 +42,9 @@ Paths:
 
 Input checks: a wrong shape is refused always; a NaN / inf entry and a zero
 quaternion are refused except while tracing (``torch.compile``, a
-``torch.func`` transform), where reading a value would break the trace.
+``torch.func`` transform), where reading a value would break the trace. On
+the fast path the compiled kernels scan the values (they do anyway), and
+their refusal is reported as the plain path reports it.
 """
 
 from __future__ import annotations
@@ -158,6 +160,15 @@ class TorchRobot:
         InvalidInputError on a shape other than ``(..., nq)``, and (outside
         tracing) on a NaN / inf or a zero quaternion.
         """
+        q = self._as_q(q, name)
+        self._check_plain(q, name)
+        return q
+
+    def _as_q(self, q, name: str) -> torch.Tensor:
+        """``check_q`` without the values: they are checked by ``_check_plain``
+        on the plain path, and on the fast path by the compiled kernels, which
+        scan ``q`` anyway (a refusal is then reported by ``_check_values``):
+        a torch-side scan too would be one more reduction and a sync per call."""
         if not torch.is_tensor(q):
             try:
                 q = torch.as_tensor(np.asarray(q, dtype=np.float64))
@@ -169,9 +180,12 @@ class TorchRobot:
             if not (q.dtype.is_floating_point or q.dtype in (torch.int32, torch.int64, torch.bool)):
                 raise InvalidInputError(f"{name}: expected a real tensor, got dtype {q.dtype}")
             q = q.to(dtype=self.dtype, device=self.device)
+        return q
+
+    def _check_plain(self, q: torch.Tensor, name: str) -> None:
+        """The values check of ``check_q`` (none while tracing)."""
         if not _tracing(q) and q.numel():
             self._check_values(q, name)
-        return q
 
     def _check_values(self, q: torch.Tensor, name: str) -> None:
         # One reduction instead of an elementwise test: a NaN or inf anywhere
@@ -189,7 +203,7 @@ class TorchRobot:
 
     def _nodes(self, frames) -> tuple:
         """Frame names or indices -> (frame indices, node indices)."""
-        if frames is None:
+        if frames is None or frames == self._all_frames:
             return self._all_frames, self._all_nodes
         if isinstance(frames, (str, int, np.integer)):
             raise InvalidInputError(f"frames: expected a sequence of frame names or indices, got {frames!r}")
@@ -203,16 +217,16 @@ class TorchRobot:
         ``frame_names`` order, or the ``K`` frames of ``frames`` (names or
         indices): ``T(S_chain) @ M`` (docs/chains.md)."""
         idx, nodes = self._nodes(frames)
-        return self._poses(self.check_q(q), idx, nodes)
+        return self._poses(self._as_q(q, "q"), idx, nodes)
 
     def _poses(self, q: torch.Tensor, idx: tuple, nodes: tuple) -> torch.Tensor:
-        """``forward_kinematics`` of a checked ``q``."""
+        """``forward_kinematics`` of a ``q`` from ``_as_q`` (values not yet checked)."""
         batch = q.shape[:-1]
         qf = _flat(q)
         if self._takes_fast_path(qf):
-            T = _FastFK.apply(qf, self, idx, False) if torch.is_grad_enabled() and qf.requires_grad \
-                else self._compiled_poses(qf, idx)
+            T = self._fast_poses(q, qf, idx, split=False)
             return T.reshape(batch + T.shape[1:])
+        self._check_plain(q, "q")
         T = self._tm.poses(qf.t(), nodes)  # (K, B, 4, 4), each frame contiguous
         # A view of the frame-major result (as the pytorch-kinematics drop-in
         # wants it): a copy would cost a third more.
@@ -226,10 +240,10 @@ class TorchRobot:
         of a ``.sum()``) is read once, and a frame without one costs nothing.
         The tensors may be views of one storage: not modifiable in place."""
         idx, nodes = self._nodes(frames)
-        q = self.check_q(q)
+        q = self._as_q(q, "q")
         qf = _flat(q)
         if self._takes_fast_path(qf) and torch.is_grad_enabled() and qf.requires_grad:
-            poses = _FastFK.apply(qf, self, idx, True)
+            poses = self._fast_poses(q, qf, idx, split=True)
             return poses if q.ndim == 2 else tuple(T.reshape(q.shape[:-1] + (4, 4)) for T in poses)
         # One unbind: its backward stacks the gradients once, where K
         # selects would each scatter into a zero (..., K, 4, 4) gradient.
@@ -269,17 +283,22 @@ class TorchRobot:
     def _jacobian(self, q, frame, reference: str, with_pose: bool):
         f = self.frame_index(frame)
         check_reference(reference)
-        q = self.check_q(q)
+        q = self._as_q(q, "q")
         batch = q.shape[:-1]
         qf = _flat(q)
         if self._takes_fast_path(qf) and not (torch.is_grad_enabled() and qf.requires_grad):
             q64 = _numpy64(qf)
-            if with_pose:
-                J, T = self.robot.jacobian_and_pose(q64, f, reference, backend="numba")
-                T = torch.from_numpy(T).to(self.dtype).reshape(batch + (4, 4))
-            else:
-                J, T = self.robot.jacobian(q64, f, reference, backend="numba"), None
+            try:  # the kernels check q's values (_as_q)
+                if with_pose:
+                    J, T = self.robot.jacobian_and_pose(q64, f, reference, backend="numba")
+                    T = torch.from_numpy(T).to(self.dtype).reshape(batch + (4, 4))
+                else:
+                    J, T = self.robot.jacobian(q64, f, reference, backend="numba"), None
+            except InvalidInputError:
+                self._check_values(q, "q")  # says which entry, in q's own shape
+                raise
             return torch.from_numpy(J).to(self.dtype).reshape(batch + (6, self.nv)), T
+        self._check_plain(q, "q")
         J, T = self._tm.jacobian_and_pose(qf.t(), self._frame_node[f], reference)
         return J.reshape(batch + (6, self.nv)), T.reshape(batch + (4, 4))
 
@@ -287,6 +306,21 @@ class TorchRobot:
 
     def _takes_fast_path(self, qf: torch.Tensor) -> bool:
         return self._fast_grad is not None and qf.shape[0] > 0 and not _tracing(qf)
+
+    def _fast_poses(self, q: torch.Tensor, qf: torch.Tensor, frames: tuple, split: bool):
+        """The fast path's poses of ``frames`` from ``qf = _flat(q)``: ``(B, K,
+        4, 4)``, or (``split``) ``K`` tensors ``(B, 4, 4)``; through
+        ``_FastFK`` when ``qf`` needs a gradient. The kernels check the values
+        (``_as_q``); a refusal is reported by ``_check_values``, which says
+        which entry, in ``q``'s own shape."""
+        try:
+            if torch.is_grad_enabled() and qf.requires_grad:
+                return _FastFK.apply(qf, self, frames, split)
+            T = self._compiled_poses(qf, frames)
+        except InvalidInputError:
+            self._check_values(q, "q")
+            raise
+        return T.unbind(1) if split else T
 
     def _compiled_poses(self, qf: torch.Tensor, frames: tuple) -> torch.Tensor:
         """The compiled FK of ``frames`` from ``qf (B, nq)``, ``(B, K, 4, 4)``
@@ -399,4 +433,4 @@ def _numpy64(q: torch.Tensor) -> np.ndarray:
 
 def _flat(q: torch.Tensor) -> torch.Tensor:
     """``(..., nq) -> (B, nq)`` (also for ``nq = 0``)."""
-    return q.reshape(math.prod(q.shape[:-1]), q.shape[-1])
+    return q if q.ndim == 2 else q.reshape(math.prod(q.shape[:-1]), q.shape[-1])

@@ -120,14 +120,9 @@ def test_gradient_matches_plain_path_and_finite_differences(case, regime):
         assert np.abs(g[n] - fd).max() <= FD_RTOL * max(1.0, np.abs(fd).max()), n
 
 
-@pytest.mark.parametrize("threads", ["calling thread", "numba threads"])
-def test_backward_on_either_thread_count(threads, monkeypatch):
-    """The compiled backward on the calling thread (small batches) and on
-    numba's threads (from ``PARALLEL_MIN_BATCH``) equals the plain path's;
-    a frame subset in a shuffled order and a strided (broadcast) gradient."""
-    import finite_screw._torch_grad as tg
-
-    monkeypatch.setattr(tg, "PARALLEL_MIN_BATCH", 0 if threads == "numba threads" else 10**9)
+def test_backward_of_a_frame_subset_and_a_broadcast_gradient():
+    """The compiled backward equals the plain path's for a frame subset in a
+    shuffled order and a strided (broadcast) gradient."""
     fast, plain = pair("pr2")
     Q = configs("pr2", (300,), "uniform", seed=7)
     names = model("pr2").frame_names
@@ -319,3 +314,45 @@ def test_frame_poses_are_contiguous_frame_by_frame(case, shape, grad):
                 assert T.shape == shape + (4, 4) and T.is_contiguous(), (tr.fast, name)
                 ref = np.stack([r[name] for r in refs]).reshape(shape + (4, 4))
                 assert np.abs(T.detach().numpy() - ref).max() <= 1e-12, (tr.fast, name)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")], ids=["nan", "inf"])
+@pytest.mark.parametrize("call", ["forward_kinematics", "forward_kinematics grad", "frame_poses grad", "jacobian",
+                                  "jacobian_and_pose"])
+def test_fast_path_refuses_non_finite_q_where_it_is(call, bad):
+    """On the fast path the compiled kernels scan ``q`` (no torch-side scan);
+    their refusal still names the entry in ``q``'s own batch shape, also for
+    a joint off the Jacobian frame's path (pr2: the last frame's path does
+    not hold every joint)."""
+    from finite_screw.errors import InvalidInputError
+
+    fast = pair("pr2")[0]
+    robot = model("pr2")
+    Q = configs("pr2", (2, 3), "uniform", seed=3)
+    frame = robot.frame_names[-1]
+    on_path = set(np.flatnonzero(robot.jacobian(Q[0, 0], frame).any(axis=0)))
+    off = next(j for j in range(robot.nq) if j not in on_path)
+    Q[1, 2, off] = bad
+    q = torch.tensor(Q, requires_grad=call.endswith("grad"))
+    name = call.split()[0]
+    args = (frame,) if name.startswith("jacobian") else ()
+    with pytest.raises(InvalidInputError, match=rf"^q: 1 non-finite .*first at index \(1, 2, {off}\)"):
+        getattr(fast, name)(q, *args)
+
+
+def test_drop_in_names_th_in_a_refusal():
+    import math
+
+    import finite_screw.compat.pytorch_kinematics as fpk
+    from finite_screw.errors import InvalidInputError
+
+    chain = fpk.build_chain_from_urdf(robots.urdf_path("panda").read_bytes()).to(dtype=torch.float64)
+    n = chain.n_joints
+    th = torch.zeros(2, n, dtype=torch.float64, requires_grad=True)
+    with torch.no_grad():
+        th[1, 4] = math.nan
+    with pytest.raises(InvalidInputError, match=r"^th: 1 non-finite .*first at index \(1, 4\)"):
+        chain.forward_kinematics(th)
+    serial = fpk.SerialChain(chain, chain.get_frame_names()[-1], dtype=torch.float64)
+    with pytest.raises(InvalidInputError, match=r"^th: 1 non-finite .*first at index \(0, 0\)"):
+        serial.jacobian([math.inf] + [0.0] * (serial.n_joints - 1))

@@ -89,18 +89,35 @@ def ensure_2d_tensor(th, dtype, device):
 def _poses(tr: TorchRobot, q: torch.Tensor, frames: tuple) -> torch.Tensor:
     """``T_world_frame`` of ``frames`` (our frame indices) from ``q (B, nq)``,
     frame-major ``(n, B, 4, 4)`` (pytorch-kinematics' layout; a view)."""
-    return tr.forward_kinematics(q, frames=frames).transpose(0, 1)
+    try:
+        return tr.forward_kinematics(q, frames=frames).transpose(0, 1)
+    except InvalidInputError as exc:
+        raise _named_th(exc) from None
 
 
 def _frame_poses(tr: TorchRobot, q: torch.Tensor, frames: tuple) -> tuple:
     """``T_world_frame`` of ``frames`` (our frame indices) from ``q (B, nq)``,
     one ``(B, 4, 4)`` tensor per frame."""
-    return tr.frame_poses(q, frames)
+    try:
+        return tr.frame_poses(q, frames)
+    except InvalidInputError as exc:
+        raise _named_th(exc) from None
 
 
 def _jacobian_and_pose(tr: TorchRobot, q: torch.Tensor, frame: int, reference: str):
     """``(J (B, 6, nv), T_world_frame (B, 4, 4))`` from ``q (B, nq)``."""
-    return tr.jacobian_and_pose(q, frame, reference)
+    try:
+        return tr.jacobian_and_pose(q, frame, reference)
+    except InvalidInputError as exc:
+        raise _named_th(exc) from None
+
+
+def _named_th(exc: InvalidInputError) -> InvalidInputError:
+    """TorchRobot checks the values of ``q`` (``Chain._batch`` checks only its
+    shape, so that they are scanned once) and names it ``q``; the user's
+    argument here is ``th``."""
+    message = str(exc)
+    return InvalidInputError("th: " + message[3:]) if message.startswith("q: ") else exc
 
 
 # ---------------------------------------------------------------------------
@@ -338,14 +355,15 @@ class Chain:
         return _as_tensor(th, "th", self.dtype, self.device)
 
     def _batch(self, th) -> torch.Tensor:
-        """``th`` as ``(B, n_joints)``, checked (shape, NaN, inf)."""
+        """``th`` as ``(B, n_joints)``, its shape checked (its values are
+        checked by the TorchRobot call it goes to: ``_named_th``)."""
         th = self.ensure_tensor(th)
         if th.ndim == 1:
             th = th[None]
         if th.ndim != 2 or th.shape[-1] != self.n_joints:
             raise InvalidInputError(f"th: expected shape ({self.n_joints},) or (B, {self.n_joints}), "
                                     f"got {tuple(th.shape)}")
-        return self._torch.check_q(th, "th")
+        return th
 
     def _frames(self, frame_indices) -> tuple:
         """pytorch-kinematics frame indices -> our frame indices."""
