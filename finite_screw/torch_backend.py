@@ -167,8 +167,8 @@ class TorchRobot:
     def _as_q(self, q, name: str) -> torch.Tensor:
         """``check_q`` without the values: they are checked by ``_check_plain``
         on the plain path, and on the fast path by the compiled kernels, which
-        scan ``q`` anyway (a refusal is then reported by ``_check_values``):
-        a torch-side scan too would be one more reduction and a sync per call."""
+        scan ``q`` anyway (a refusal is then reported by ``_check_values``),
+        where a torch-side scan too would be one more reduction per call."""
         if not torch.is_tensor(q):
             try:
                 q = torch.as_tensor(np.asarray(q, dtype=np.float64))
@@ -203,7 +203,7 @@ class TorchRobot:
 
     def _nodes(self, frames) -> tuple:
         """Frame names or indices -> (frame indices, node indices)."""
-        if frames is None or frames == self._all_frames:
+        if frames is None or (type(frames) is tuple and frames == self._all_frames):
             return self._all_frames, self._all_nodes
         if isinstance(frames, (str, int, np.integer)):
             raise InvalidInputError(f"frames: expected a sequence of frame names or indices, got {frames!r}")

@@ -356,3 +356,25 @@ def test_drop_in_names_th_in_a_refusal():
     serial = fpk.SerialChain(chain, chain.get_frame_names()[-1], dtype=torch.float64)
     with pytest.raises(InvalidInputError, match=r"^th: 1 non-finite .*first at index \(0, 0\)"):
         serial.jacobian([math.inf] + [0.0] * (serial.n_joints - 1))
+
+
+@pytest.mark.parametrize("spelling", ["names", "indices", "numpy indices", "all, as a tuple", "all, as a list"])
+def test_frames_in_any_spelling(spelling):
+    """``frames=`` as names, ints, a numpy array or every frame (the tuple of
+    all indices is the fast path's shortcut) picks those frames; the reference
+    is the numpy evaluator's FK of every frame."""
+    fast = pair("pr2")[0]
+    robot = model("pr2")
+    Q = configs("pr2", (4,), "uniform", seed=5)
+    F = len(robot.frame_names)
+    idx = {"names": [7, 2, 7], "indices": [7, 2, 7], "numpy indices": [7, 2, 7],
+           "all, as a tuple": list(range(F)), "all, as a list": list(range(F))}[spelling]
+    frames = {"names": [robot.frame_names[i] for i in idx], "indices": idx, "numpy indices": np.array(idx),
+              "all, as a tuple": tuple(idx), "all, as a list": idx}[spelling]
+    ref = robot.forward_kinematics(Q, backend="numpy")[:, idx]
+    for grad in (False, True):
+        q = torch.tensor(Q, requires_grad=grad)
+        T = fast.forward_kinematics(q, frames)
+        poses = fast.frame_poses(q, frames)
+        assert float(np.abs(T.detach().numpy() - ref).max()) < 1e-13
+        assert float(np.abs(np.stack([p.detach().numpy() for p in poses], 1) - ref).max()) < 1e-13
