@@ -599,6 +599,10 @@ def test_streaming_stores_write_the_same_result(monkeypatch, case):
     Q = configurations(robot, tree, BIG, "special")
     ref = numpy_fk(robot, Q)
     assert np.abs(robot.forward_kinematics(Q, backend="numba") - ref).max() <= TOL
+    # A frame-major out= (the torch path's layout), written frame by frame.
+    out = np.full((ref.shape[1],) + ref.shape[:1] + (4, 4), np.nan).transpose(1, 0, 2, 3)
+    robot.evaluator("numba").forward_kinematics(Q, None, out)
+    assert np.abs(out - ref).max() <= TOL
     subset = some_frames(robot, 3)
     T = robot.forward_kinematics(Q[:5], frames=subset, backend="numba")
     assert np.abs(T - robot.forward_kinematics(Q[:5], frames=subset, backend="numpy")).max() <= TOL
@@ -899,6 +903,7 @@ def test_bench_writes_its_reports(tmp_path, monkeypatch):
         monkeypatch.setattr(bench, name, value)
     monkeypatch.setattr(bench, "COMPLICATIONS", (("lane blocks", {}, {"blocks": False}, "fk", 64, False),
                                                  ("streaming stores", {}, {"stream": False}, "fk", 64, True),
+                                                 ("streaming stores", {}, {"stream": False}, "fk", 64, "frame-major"),
                                                  ("lane blocks", {}, {"blocks": False}, "jacobian", 70, False)))
     args = type("Args", (), {"robots": "ur5", "batch": "1,3", "quantities": "fk,jacobian", "core_repeats": 2,
                              "torch_threads": 1, "out": str(tmp_path)})()
@@ -918,6 +923,8 @@ def test_bench_writes_its_reports(tmp_path, monkeypatch):
     assert {"small batches", "batch 1e4"} <= sections
     assert "complications" in sections or not AVAILABLE
     assert any("frame-major" in r["note"] for r in rows) or not AVAILABLE or torch is None
+    assert {r["batch"] for r in rows if r["section"] == "complications" and r["note"] == "streaming stores"} == {
+        "(64, nq) out=", "(64, nq) frame-major out="} or not AVAILABLE
     torch_rows = [r for r in rows if r["section"] == "torch"]
     assert not torch_rows or {r["quantity"] for r in torch_rows} == {"fk", "jacobian", "fk + backward"}
     assert not torch_rows or any(r["a"] == "the loss alone (no kinematics)" and "need" not in r for r in torch_rows)

@@ -252,7 +252,8 @@ def _large_batch(name, robot, Q, ee, pin, quantities, repeats, progress):
 
 
 #: Each complication's A/B: (label, keywords with it, keywords without it,
-#: quantity, batch, with out=). The keywords build
+#: quantity, batch, out=: False, True (batch-major) or "frame-major" (the
+#: torch path's layout)). The keywords build
 #: ``NumbaEvaluator(model, **keywords)``; ``{}`` is the default evaluator.
 COMPLICATIONS = (
     ("lane blocks (LANES=32)", {}, {"blocks": False}, "fk", 32, False),
@@ -266,6 +267,7 @@ COMPLICATIONS = (
      "(nq,)", False),
     ("streaming stores", {}, {"stream": False}, "fk", LARGE, False),
     ("streaming stores", {}, {"stream": False}, "fk", 100_000, True),
+    ("streaming stores (frame-major out=, the torch path's)", {}, {"stream": False}, "fk", LARGE, "frame-major"),
     ("no streaming into fresh pages (FRESH_PAGES_BYTES)", {}, {"stream": "always"}, "fk", 100_000, False),
     ("a large batch on two threads (_fk_split, SPLIT_MIN_BYTES)", {}, {"threads": False}, "fk", LARGE, False),
     ("C call path (_fastcall)", {}, {"fastcall": False}, "fk", "(nq,)", False),
@@ -292,15 +294,14 @@ def _complications(name, robot, Q, ee, quantities, repeats, progress):
         n = 1 if one else B
         Qb = np.ascontiguousarray(Q[0] if one else _rows(Q, n))
         if quantity == "fk":
-            out_a = np.empty((n, F, 4, 4)) if use_out else None
-            out_b = np.empty((n, F, 4, 4)) if use_out else None
+            out_a, out_b = _out(use_out, n, F), _out(use_out, n, F)
             a = lambda: with_it.forward_kinematics(Qb, None, out_a)  # noqa: E731
             b = lambda: without.forward_kinematics(Qb, None, out_b)  # noqa: E731
         else:
             a = lambda: with_it.jacobian(Qb, ee, REFERENCE)  # noqa: E731
             b = lambda: without.jacobian(Qb, ee, REFERENCE)  # noqa: E731
         p = pair(a, n, b, n, repeats)
-        shape = "(nq,)" if one else f"({B}, nq)" + (" out=" if use_out else "")
+        shape = "(nq,)" if one else f"({B}, nq)" + {False: "", True: " out=", "frame-major": " frame-major out="}[use_out]
         kw = lambda d: ", ".join(f"{k}={v!r}" for k, v in d.items()) or "default"  # noqa: E731
         rows.append(_row("complications", name, quantity, shape, f"with ({kw(on)})", f"without ({kw(off)})", p,
                          need=EARNS, note=label))
@@ -309,6 +310,14 @@ def _complications(name, robot, Q, ee, quantities, repeats, progress):
     if "fk" in quantities:
         rows += _frame_major_row(name, robot, Q, repeats, progress)
     return rows
+
+
+def _out(kind, n, F):
+    """A complication row's ``out=``: None, batch-major ``(n, F, 4, 4)``, or
+    (``"frame-major"``) a ``(n, F, 4, 4)`` view of ``(F, n, 4, 4)`` memory."""
+    if kind == "frame-major":
+        return np.empty((F, n, 4, 4)).transpose(1, 0, 2, 3)
+    return np.empty((n, F, 4, 4)) if kind else None
 
 
 #: The frame-major row's batch: the torch section's.
