@@ -101,7 +101,10 @@ that finds it busy runs all its chunks itself.
 
 Output layout. FK writes ``(B, K, 4, 4)``, or with ``mode & _FRAME_MAJOR``
 (a caller's frame-major ``out=``: the torch path, pytorch-kinematics'
-layout) ``(K, B, 4, 4)``: the same write loop with other strides.
+layout) ``(K, B, 4, 4)``: the same write loop with other strides, in the
+order of the output's memory. Frame-major, a lane block's poses of one
+frame are one contiguous run, written frame by frame: a configuration's K
+poses at a time would interleave K runs, which streaming stores pay for most.
 
 Layout. A model is packed, per plan, into one float64 array of ``_NP``
 columns: a header row ``(N, L, reference, polynomial sin/cos, blocks)``, the
@@ -768,14 +771,23 @@ def _chain_block(Q, b0, nb, plan, P, H, S, Qt, poly):
 def _write_rows(flat, T, b0, nb, K, step_b, step_k):
     """A block's poses (lane-last in ``T``) into ``out``'s rows: the 4x4
     matrix of configuration ``b``, slot ``k`` at ``flat[b * step_b + k *
-    step_k]`` (``(K * 16, 16)`` batch-major, ``(16, B * 16)`` frame-major)."""
-    for b in range(nb):
+    step_k]`` (``(K * 16, 16)`` batch-major, ``(16, B * 16)`` frame-major),
+    in the order of ``out``'s memory (module docstring, Output layout)."""
+    if step_b < step_k:
         for slot in range(K):
-            o = (b0 + b) * step_b + slot * step_k
-            t = slot * 12 * LANES + b
-            for e in range(12):
-                flat[o + e] = T[t + e * LANES]
-            flat[o + 12], flat[o + 13], flat[o + 14], flat[o + 15] = 0.0, 0.0, 0.0, 1.0
+            for b in range(nb):
+                _write_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * LANES + b)
+    else:
+        for b in range(nb):
+            for slot in range(K):
+                _write_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * LANES + b)
+
+
+@_jit
+def _write_pose(flat, o, T, t):
+    for e in range(12):
+        flat[o + e] = T[t + e * LANES]
+    flat[o + 12], flat[o + 13], flat[o + 14], flat[o + 15] = 0.0, 0.0, 0.0, 1.0
 
 
 @_jit
@@ -783,16 +795,24 @@ def _write_rows_streaming(flat, T, b0, nb, K, step_b, step_k):
     """``_write_rows`` with streaming stores (whole cache lines: each 4x4
     matrix is 16 contiguous doubles, two lines). A second loop on purpose:
     one loop testing a flag per store ran several times slower."""
-    for b in range(nb):
+    if step_b < step_k:
         for slot in range(K):
-            o = (b0 + b) * step_b + slot * step_k
-            t = slot * 12 * LANES + b
-            for e in range(12):
-                _stream_store(flat, o + e, T[t + e * LANES])
-            _stream_store(flat, o + 12, 0.0)
-            _stream_store(flat, o + 13, 0.0)
-            _stream_store(flat, o + 14, 0.0)
-            _stream_store(flat, o + 15, 1.0)
+            for b in range(nb):
+                _stream_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * LANES + b)
+    else:
+        for b in range(nb):
+            for slot in range(K):
+                _stream_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * LANES + b)
+
+
+@_jit
+def _stream_pose(flat, o, T, t):
+    for e in range(12):
+        _stream_store(flat, o + e, T[t + e * LANES])
+    _stream_store(flat, o + 12, 0.0)
+    _stream_store(flat, o + 13, 0.0)
+    _stream_store(flat, o + 14, 0.0)
+    _stream_store(flat, o + 15, 1.0)
 
 
 @_jit_block
