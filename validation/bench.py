@@ -267,7 +267,7 @@ COMPLICATIONS = (
      "(nq,)", False),
     ("streaming stores", {}, {"stream": False}, "fk", LARGE, False),
     ("streaming stores", {}, {"stream": False}, "fk", 100_000, True),
-    ("streaming stores (frame-major out=, the torch path's)", {}, {"stream": False}, "fk", LARGE, "frame-major"),
+    ("streaming stores (frame-major out=, the torch path's)", {}, {"stream": False}, "fk", 100_000, "frame-major"),
     ("no streaming into fresh pages (FRESH_PAGES_BYTES)", {}, {"stream": "always"}, "fk", 100_000, False),
     ("a large batch on two threads (_fk_split, SPLIT_MIN_BYTES)", {}, {"threads": False}, "fk", LARGE, False),
     ("C call path (_fastcall)", {}, {"fastcall": False}, "fk", "(nq,)", False),
