@@ -186,6 +186,28 @@ def test_deep_chain_stays_rigid_without_renormalising(regime):
 
 
 @needs_numba
+@pytest.mark.parametrize("case", DEFAULT_CASES)
+@pytest.mark.parametrize("batch", [(), (1,), (BLOCK_MIN_BATCH - 1,), (BIG,), (2, 3)])
+def test_jacobian_and_pose_in_one_pass(case, batch):
+    """``jacobian_and_pose``, one kernel pass (one configuration at a time
+    and in lane blocks): the Jacobian of every reference as the numpy
+    path's, the pose as the numpy path's FK and as the 4x4 product reference."""
+    robot, tree, mimic, floating = load(case)
+    n = math.prod(batch)
+    Q = configurations(robot, tree, n, "special", seed=2).reshape(batch + (robot.nq,))
+    for frame in some_frames(robot, 3):
+        f = robot.frame_index(frame)
+        T_ref = numpy_fk(robot, Q)[..., f, :, :]
+        for reference in REFERENCES:
+            J, T = robot.jacobian_and_pose(Q, frame, reference, backend="numba")
+            assert J.shape == batch + (6, robot.nv) and T.shape == batch + (4, 4)
+            assert np.abs(J - robot.jacobian(Q, frame, reference, backend="numpy")).max(initial=0.0) <= TOL
+            assert np.abs(T - T_ref).max(initial=0.0) <= TOL, (case, frame, reference)
+        for q, T_one in zip(Q.reshape(n, robot.nq)[:2], T.reshape(n, 4, 4)):
+            assert np.abs(T_one - reference_fk(robot, tree, q, mimic, floating)[frame]).max() <= 1e-12
+
+
+@needs_numba
 @pytest.mark.parametrize("case", ("panda", "a1:floating", "tree_all_types"))
 def test_fast_jacobian_matches_finite_differences(case):
     """Every frame, every reference, against central differences of FK."""
@@ -406,7 +428,8 @@ def test_bad_q_raises_like_numpy_path(bad, batched):
         q = q.copy()
         q[..., 3:7] = 0.0
     for call in (lambda b: robot.forward_kinematics(q, backend=b),
-                 lambda b: robot.jacobian(q, robot.frame_names[-1], "local", backend=b)):
+                 lambda b: robot.jacobian(q, robot.frame_names[-1], "local", backend=b),
+                 lambda b: robot.jacobian_and_pose(q, robot.frame_names[-1], "world", backend=b)):
         fast, ref = _error(lambda: call("numba")), _error(lambda: call("numpy"))
         assert fast.startswith("q:") and fast == ref
 

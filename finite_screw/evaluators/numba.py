@@ -605,13 +605,15 @@ def _set_column(out, v, col):
 
 
 @_jit
-def _jacobian_path_one(q, P, plan, ref, poly, out):
+def _jacobian_path_one(q, P, plan, ref, poly, out, pose):
     """One configuration's Jacobian ``out (6, nv)`` of the plan's last node in
     one pass, in registers: a Jacobian's plan is the frame's path to the
     root (``make_plan`` of one node), so each row's parent is the chain so
     far, ``h``. Each column is written in world (the derivative law:
     ``mult Ad_{h_chain(parent)} xi``), then all are expressed in ``ref``
-    once the frame's pose is known. No scratch: nothing to allocate. A status code."""
+    once the frame's pose is known; that pose goes into ``pose (4, 4)``
+    unless ``pose`` is empty (``(0, n)``). No scratch: nothing to allocate.
+    A status code."""
     for k in range(q.shape[0]):
         if not abs(q[k]) < np.inf:
             return _NONFINITE
@@ -649,13 +651,26 @@ def _jacobian_path_one(q, P, plan, ref, poly, out):
         R, t = _pose(_normalize(_product(_row(P, i, _K, 8), h)))
         for j in range(6 if kind == FLOATING else 3):
             _set_column(out, v + j, _expressed(0, R, R, _basis_twist(kind, j, R, t)))
+    if ref == 0 and pose.shape[0] == 0:
+        return status
+    R, t = _pose(h)
+    Rf, pf = _times_M(R, t, _row(P, int(plan[plan.shape[0] - 1, _NODE]), _M, 12))
+    if pose.shape[0] != 0:
+        _write_matrix(pose, Rf, pf)
     if ref != 0:
-        R, t = _pose(h)
-        Rf, pf = _times_M(R, t, _row(P, int(plan[plan.shape[0] - 1, _NODE]), _M, 12))
         for v in range(out.shape[1]):
             _set_column(out, v, _expressed(ref, Rf, pf, (out[3, v], out[4, v], out[5, v],
                                                          out[0, v], out[1, v], out[2, v])))
     return status
+
+
+@_jit
+def _write_matrix(T, R, p):
+    """``T (4, 4) = [R p; 0 0 0 1]`` (``R`` a row-major 9-tuple)."""
+    T[0, 0], T[0, 1], T[0, 2], T[0, 3] = R[0], R[1], R[2], p[0]
+    T[1, 0], T[1, 1], T[1, 2], T[1, 3] = R[3], R[4], R[5], p[1]
+    T[2, 0], T[2, 1], T[2, 2], T[2, 3] = R[6], R[7], R[8], p[2]
+    T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
 # ---------------------------------------------------------------------- lanes of a block
@@ -883,15 +898,19 @@ def _multi_dof_columns(b0, nb, i, kind, v, ref, P, H, S, out):
 
 
 @_jit_block
-def _jacobian_range(Q, start, stop, m, out, mode):
+def _jacobian_range(Q, start, stop, m, out, mode, pose):
     """Jacobian of the plan's last node for configurations ``start .. stop-1``
-    into ``out (B, 6, nv)``, in lane blocks if ``mode & _BLOCKS``; a status code."""
+    into ``out (B, 6, nv)``, and the node's pose into ``pose (B, 4, 4)``
+    unless ``pose`` is empty (``out[:0]``): the reference needs it anyway.
+    In lane blocks if ``mode & _BLOCKS``; a status code."""
     P, plan = _unpack(m)
     N, L, poly, ref = P.shape[0], plan.shape[0], m[0, _H_POLY] != 0.0, int(m[0, _H_REF])
     status = _OK
+    with_pose = pose.shape[0] != 0
     if (mode & _BLOCKS) == 0:
         for b in range(start, stop):
-            status = max(status, _jacobian_path_one(Q[b], P, plan, ref, poly, out[b]))
+            status = max(status, _jacobian_path_one(Q[b], P, plan, ref, poly, out[b],
+                                                    pose[b] if with_pose else out[b, :0]))
         return status
     H, S = _scratch_block(N)
     Qt = np.zeros(Q.shape[1] * LANES)
@@ -905,6 +924,10 @@ def _jacobian_range(Q, start, stop, m, out, mode):
             R, p = _pose(_lane(Hf, b))
             Rf, pf = _times_M(R, p, Mf)
             _set_pose(S, _POSE, b, Rf, pf)
+        if with_pose:
+            for b in range(nb):
+                Rf, pf = _get_pose(S, _POSE, b)
+                _write_matrix(pose[b0 + b], Rf, pf)
         out[b0:b0 + nb] = 0.0
         for r in range(L):
             i, p, kind, v = int(plan[r, _NODE]), int(plan[r, _PARENT]), int(plan[r, _KIND]), int(plan[r, _VI])
@@ -957,7 +980,7 @@ def _fk_one(q, m, out):
 def _jacobian_one(q, m, out):
     """One configuration's Jacobian ``out (6, nv)``; a status code."""
     P, plan = _unpack(m)
-    return _jacobian_path_one(q, P, plan, int(m[0, _H_REF]), m[0, _H_POLY] != 0.0, out)
+    return _jacobian_path_one(q, P, plan, int(m[0, _H_REF]), m[0, _H_POLY] != 0.0, out, out[:0])
 
 
 @_kernel(int64(_Q, _MODEL, _OUT_FK, int64))
@@ -976,7 +999,13 @@ def _fk_part(Q, start, stop, m, out, mode):
 @_kernel(int64(_Q, _MODEL, _OUT_J, int64))
 def _jacobian_serial(Q, m, out, mode):
     """``Q (B, nq)`` -> ``out (B, 6, nv)`` on the calling thread; a status code."""
-    return _jacobian_range(Q, 0, Q.shape[0], m, out, mode)
+    return _jacobian_range(Q, 0, Q.shape[0], m, out, mode, out[:0])
+
+
+@_kernel(int64(_Q, _MODEL, _OUT_J, float64[:, :, ::1], int64))
+def _jacobian_pose_serial(Q, m, out, pose, mode):
+    """``_jacobian_serial``, and the frame's pose into ``pose (B, 4, 4)``."""
+    return _jacobian_range(Q, 0, Q.shape[0], m, out, mode, pose)
 
 
 # The same two kernels as C callbacks, for the C call path of the lean calls
@@ -1389,8 +1418,19 @@ class NumbaEvaluator:
         return result.reshape(batch + (6, self.nv)) if out is None else out
 
     def jacobian_and_pose(self, q, frame, reference: str = "world"):
-        """``(jacobian, pose of frame (..., 4, 4))`` (two kernel calls)."""
-        return self.jacobian(q, frame, reference), self.forward_kinematics(q, (frame,))[..., 0, :, :]
+        """``(jacobian, pose of frame (..., 4, 4))`` from one kernel pass (the
+        Jacobian kernel computes the pose for its reference anyway)."""
+        m = self._jacobian_plan(frame, reference)[0]
+        q = self._as_q(q)
+        batch = q.shape[:-1]
+        check_output_bytes("jacobian", batch, (6, self.nv))  # each result, as the two calls it replaces
+        check_output_bytes("forward_kinematics", batch, (1, 4, 4))
+        Q = q.reshape(math.prod(batch), self.nq)
+        B = Q.shape[0]
+        J, T = np.empty((B, 6, self.nv)), np.empty((B, 4, 4))
+        if _call(_jacobian_pose_serial, Q, m, J, T, self._mode(B)):
+            self._raise(q)
+        return J.reshape(batch + (6, self.nv)), T.reshape(batch + (4, 4))
 
     # ------------------------------------------------------------------ input
 
