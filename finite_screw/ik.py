@@ -106,8 +106,29 @@ def _arange_like(idx):
 
 
 def _rotvec(R: np.ndarray) -> np.ndarray:
-    """Rotation vectors ``(..., 3)`` of rotation matrices ``(..., 3, 3)``, angle in
-    ``[0, pi]`` (Shepperd's quaternion, ``w >= 0``, then ``2 atan2(|v|, w) v/|v|``)."""
+    """Rotation vectors ``(B, 3)`` of rotation matrices ``(B, 3, 3)``, angle
+    ``theta`` in ``[0, pi]``: ``theta / (2 sin theta)`` times the skew part
+    ``2 sin(theta) u = (R21 - R12, R02 - R20, R10 - R01)``, with ``theta =
+    atan2(2 sin theta, tr R - 1)``; beyond 120 degrees, where that skew part
+    shrinks towards the half-turn, from Shepperd's quaternion (``_rotvec_far``).
+    One path for the small errors of a converging IK: the quaternion's
+    stacks cost a few times more."""
+    m = R.reshape(R.shape[0], 9)
+    skew = np.stack([m[:, 7] - m[:, 5], m[:, 2] - m[:, 6], m[:, 3] - m[:, 1]], -1)
+    s2 = np.sqrt(np.einsum("bi,bi->b", skew, skew))  # 2 sin(theta)
+    c2 = m[:, 0] + m[:, 4] + m[:, 8] - 1.0  # 2 cos(theta)
+    positive = s2 > 0.0
+    scale = np.where(positive, np.arctan2(s2, c2) / np.where(positive, s2, 1.0), 0.5)  # -> 1/2 at the identity
+    out = skew * scale[:, None]
+    far = c2 < -1.0  # cos(theta) < -1/2
+    if far.any():
+        out[far] = _rotvec_far(R[far])
+    return out
+
+
+def _rotvec_far(R: np.ndarray) -> np.ndarray:
+    """``_rotvec`` at any angle (Shepperd's quaternion, ``w >= 0``, then ``2
+    atan2(|v|, w) v/|v|``): exact at the half-turn, where the skew part is 0."""
     m = R.reshape(R.shape[:-2] + (9,))
     m00, m01, m02, m10, m11, m12, m20, m21, m22 = np.moveaxis(m, -1, 0)
     four = np.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1)

@@ -108,6 +108,36 @@ def test_unreachable_target_returns_not_converged():
     assert np.allclose(np.linalg.norm(Tq[:, :3, 3] - T[:3, 3], axis=1), r.err_pos[0], atol=1e-12)
 
 
+#: Rotation angles of each regime (the numpy error's two paths meet at 120 degrees).
+ANGLES = {"uniform": lambda rng, n: rng.uniform(0, math.pi, n),
+          "near_identity": lambda rng, n: 10 ** rng.uniform(-12, -3, n),
+          "at_120_degrees": lambda rng, n: 2 * math.pi / 3 + rng.uniform(-1e-9, 1e-9, n),
+          "near_half_turns": lambda rng, n: math.pi - 10 ** rng.uniform(-12, -2, n),
+          "at_half_turns": lambda rng, n: np.full(n, math.pi)}
+
+
+@pytest.mark.parametrize("regime", ANGLES)
+def test_pose_error_rotation_is_scipys_rotvec(regime):
+    """The rotation part of ``pose_error``, ``log(R_target R^T)``, against
+    scipy's ``as_rotvec``; at a half-turn, where the axis' sign is free,
+    against the rotation it stands for."""
+    Rotation = pytest.importorskip("scipy.spatial.transform").Rotation
+    rng = np.random.default_rng(3)
+    n = 400
+    u = rng.normal(size=(n, 3))
+    R_err = Rotation.from_rotvec(u / np.linalg.norm(u, axis=1, keepdims=True) * ANGLES[regime](rng, n)[:, None])
+    R = Rotation.random(n, random_state=4).as_matrix()
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, :3] = R
+    R_target = R_err.as_matrix() @ R
+    e = pose_error(T, np.zeros((n, 3)), R_target)[:, 3:]
+    assert np.abs(np.linalg.norm(e, axis=1) - R_err.magnitude()).max() < 1e-12
+    if regime == "at_half_turns":
+        assert np.abs(Rotation.from_rotvec(e).as_matrix() - R_err.as_matrix()).max() < 1e-12
+    else:
+        assert np.abs(e - R_err.as_rotvec()).max() < 1e-12
+
+
 def test_step_equals_pytorch_kinematics_kernel():
     """Our ik_step / pose_error against pytorch-kinematics' _ik_step_kernel on the same J, pose, target."""
     torch = pytest.importorskip("torch")
