@@ -62,7 +62,7 @@ def _native_rows(label, ad, frames, ee):
     if label == "pinocchio":
         import pinocchio as pin
 
-        fids, fee = [ad.frame_id(f) for f in frames], ad.frame_id(ee)
+        fee = ad.frame_id(ee)
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
         def prep(Q):

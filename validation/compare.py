@@ -52,8 +52,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from finite_screw.model import REFERENCES  # Jacobian references, Pinocchio's meaning
-
 __all__ = [
     "QUANTITIES",
     "FK_QUANTITIES",

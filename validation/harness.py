@@ -60,6 +60,8 @@ from typing import Callable
 
 import numpy as np
 
+from finite_screw.model import REFERENCES
+
 from . import compare
 from .adapters import (UnknownPeerError, Unsupported, adapter_class, file_format, q_width,
                        resolve, urdf_mimic_joints, v_width)
@@ -139,13 +141,13 @@ OUTPUTS: tuple[Output, ...] = (
            compute=lambda ad, Q, frames: ad.fk(Q, frames),
            shape=lambda ad, n, frames: (n, len(frames), 4, 4),
            check=lambda x, shape, frames, what: compare.check_poses(x, shape, frames, what)),
-) + tuple(_jacobian_output(r) for r in compare.REFERENCES)
+) + tuple(_jacobian_output(r) for r in REFERENCES)
 
 QUANTITIES: tuple[Quantity, ...] = (
     Quantity("fk_position", "fk", compare.position_error, "fk"),
     Quantity("fk_rotation", "fk", compare.rotation_error, "fk"),
 ) + tuple(Quantity(f"jacobian_{r}", f"jacobian_{r}", compare.jacobian_error, "jacobian")
-          for r in compare.REFERENCES)
+          for r in REFERENCES)
 
 
 # --------------------------------------------------------------------------
