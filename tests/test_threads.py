@@ -55,10 +55,17 @@ def _work(robot: Robot, tree, seed: int) -> list:
         for reference in REFERENCES:
             calls.append((lambda q=q, r=reference: robot.jacobian(q, frames[-1], r, backend="numba"),
                           robot.jacobian(q, frames[-1], reference, backend="numpy")))
+        calls.append((lambda q=q: _joined(robot.jacobian_and_pose(q, some[1], "local", backend="numba")),
+                      _joined(robot.jacobian_and_pose(q, some[1], "local", backend="numpy"))))
     q = Q[:70]
     calls.append((lambda q=q: robot.forward_kinematics(q, backend="numba", out=np.empty((70, F, 4, 4))),
                   robot.forward_kinematics(q, backend="numpy")))
     return calls
+
+
+def _joined(J_and_T) -> np.ndarray:
+    """``jacobian_and_pose``'s two results as one array (the hammer compares one)."""
+    return np.concatenate([J_and_T[0].ravel(), J_and_T[1].ravel()])
 
 
 def _hammer(jobs: list) -> list:
@@ -105,7 +112,7 @@ def test_calls_leave_the_packed_model_untouched():
     for call, _ in calls:  # builds every plan
         call()
     packed = [ev._all, *[hit[0] for hit in ev._frame_plans.values()], *[hit[0] for hit in ev._jacobian_plans.values()]]
-    assert len(packed) == 1 + 1 + len(REFERENCES)
+    assert len(packed) == 1 + 1 + len(REFERENCES) + 1  # all frames, a subset, a Jacobian's, jacobian_and_pose's
     before = [m.copy() for m in packed]
     for call, expected in calls:
         assert np.abs(call() - expected).max(initial=0.0) <= TOL
