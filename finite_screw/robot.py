@@ -326,8 +326,12 @@ class Robot:
         ev = cache.get(choice)
         if ev is None:
             if choice == "numba":
-                from .evaluators.numba_second_order import NumbaSecondOrderEvaluator as Evaluator
+                from .evaluators.numba_second_order import NumbaSecondOrderEvaluator
+
+                ev = NumbaSecondOrderEvaluator(self.model, first_order=self.evaluator("numba"))
             else:
-                from .evaluators.second_order import SecondOrderEvaluator as Evaluator
-            ev = cache[choice] = Evaluator(self.model)
+                from .evaluators.second_order import SecondOrderEvaluator
+
+                ev = SecondOrderEvaluator(self.model)
+            cache[choice] = ev
         return ev

@@ -7,7 +7,12 @@ The same derivation as ``finite_screw/evaluators/second_order.py``
    triangle product of Eq. 13, docs/chains.md);
 2. the path's columns ``c_p`` (derivative law, Eq. 22-25): ``mult
    Ad_{h_(l-1)} xi`` for a 1-DoF joint, the local basis moved by ``K △ h_l``
-   for a multi-DoF one;
+   for a multi-DoF one. Where each velocity is one column of the path (no
+   mimic leader and follower both on it) they are the frame's world
+   Jacobian, which the first-order kernels (``evaluators/numba.py``)
+   compute in lane blocks, with the frame's pose, before these kernels run
+   (``_take_columns``; at batch 1e4 on panda, J-dot and the acceleration
+   took 1.5x and 2x as long with the columns computed here);
 3. the node velocities ``V_p`` (running sums of ``c_k v_k``) and the screw
    cross products (Eq. 14): ``J-dot`` columns ``V_p x c_p``, the acceleration
    ``sum c_p a_p + (V_p x c_p) v_p``, the Hessian ``c_k x c_p`` for ``k`` at or
@@ -268,6 +273,21 @@ def _columns(q, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R,
 
 
 @_jit
+def _take_columns(J, Tf, b, col_v, C, R, p, need_pose):
+    """``_columns`` read off the path's world Jacobian ``J (6, nv)`` (rows
+    ``(v; w)``, from the lane-blocked first-order kernel) where each velocity
+    is one column of the path, and (``need_pose``) the frame pose off ``Tf[b]``."""
+    for c in range(C.shape[0]):
+        j = col_v[c]
+        C[c, 0], C[c, 1], C[c, 2] = J[3, j], J[4, j], J[5, j]
+        C[c, 3], C[c, 4], C[c, 5] = J[0, j], J[1, j], J[2, j]
+    if need_pose:
+        T = Tf[b]
+        for i in range(3):
+            R[i, 0], R[i, 1], R[i, 2], p[i] = T[i, 0], T[i, 1], T[i, 2], T[i, 3]
+
+
+@_jit
 def _velocities(C, v, col_v, last, Vp, Vf, cum):
     """Node velocities ``Vp (P, 6)`` (running sums of ``c_k v_k``, the node's own
     columns included) and the frame's ``Vf``; ``cum (P, 6)``: scratch."""
@@ -302,7 +322,8 @@ def _shift(S, p, D):
 
 
 @_jit_kernel
-def _jdot_kernel(Q, Vel, ref, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_v, col_tw, last, M, out):
+def _jdot_kernel(Q, Vel, ref, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_v, col_tw, last, M, Jw, Tf,
+                 out):
     B = Q.shape[0]
     P = col_node.shape[0]
     nv = out.shape[2]
@@ -318,8 +339,11 @@ def _jdot_kernel(Q, Vel, ref, kind, qi, mult, offset, xi, Kh, Kinv, col_node, co
     y = np.empty(6)
     pd = np.empty(3)
     for b in range(B):
-        _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc, pc,
-                 ref != 0)
+        if Jw.shape[0] != 0:
+            _take_columns(Jw[b], Tf, b, col_v, C, R, p, ref != 0)
+        else:
+            _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc,
+                     pc, ref != 0)
         _velocities(C, Vel[b], col_v, last, Vp, Vf, cum)
         if ref == 0:  # world: each column's V_p x c_p straight into the output
             out[b, :, :] = 0.0
@@ -364,7 +388,7 @@ def _jdot_kernel(Q, Vel, ref, kind, qi, mult, offset, xi, Kh, Kinv, col_node, co
 
 @_jit_kernel
 def _acc_kernel(Q, Vel, Acc, ref, classical, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_v, col_tw,
-                last, M, out):
+                last, M, Jw, Tf, out):
     B = Q.shape[0]
     P = col_node.shape[0]
     C = np.empty((P, 6))
@@ -378,8 +402,11 @@ def _acc_kernel(Q, Vel, Acc, ref, classical, kind, qi, mult, offset, xi, Kh, Kin
     Vr = np.empty(6)
     Ar = np.empty(6)
     for b in range(B):
-        _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc, pc,
-                 ref != 0)
+        if Jw.shape[0] != 0:
+            _take_columns(Jw[b], Tf, b, col_v, C, R, p, ref != 0)
+        else:
+            _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc,
+                     pc, ref != 0)
         _velocities(C, Vel[b], col_v, last, Vp, Vf, cum)
         A[:] = 0.0
         for c in range(P):
@@ -406,7 +433,7 @@ def _acc_kernel(Q, Vel, Acc, ref, classical, kind, qi, mult, offset, xi, Kh, Kin
 
 
 @_jit_kernel
-def _hessian_kernel(Q, ref, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_v, col_tw, M, out):
+def _hessian_kernel(Q, ref, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_v, col_tw, M, Jw, Tf, out):
     B = Q.shape[0]
     P = col_node.shape[0]
     nv = out.shape[2]
@@ -419,8 +446,11 @@ def _hessian_kernel(Q, ref, kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_
     x = np.empty(6)
     y = np.empty(6)
     for b in range(B):
-        _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc, pc,
-                 ref != 0)
+        if Jw.shape[0] != 0:
+            _take_columns(Jw[b], Tf, b, col_v, C, R, p, ref != 0)
+        else:
+            _columns(Q[b], kind, qi, mult, offset, xi, Kh, Kinv, col_node, col_tw, M, C, R, p, H8, hj, tmp, G, Rc,
+                     pc, ref != 0)
         H[:, :, :] = 0.0
         Js[:, :] = 0.0
         for c in range(P):
@@ -477,6 +507,9 @@ class _Plan:
         self.Kinv = np.ascontiguousarray([FiniteScrew.from_matrix(model.K[i]).inverse().homogeneous for i in n])
         self.col_node = np.ascontiguousarray(path.col_node, dtype=np.int64)
         self.col_v = np.ascontiguousarray(path.col_v, dtype=np.int64)
+        # Each velocity one column of the path (no mimic leader and follower both on it): the
+        # columns are then the world Jacobian's (_take_columns).
+        self.one_column_each = len(set(path.col_v.tolist())) == len(path.col_v)
         self.last = np.ascontiguousarray(path.last, dtype=np.int64)
         tw = [model.xi[n[l]] if b < 0 else BASIS[model.kind[n[l]]][b] for l, b in zip(path.col_node, path.col_basis)]
         self.col_tw = np.ascontiguousarray(np.reshape(tw, (len(tw), 6)), dtype=np.float64)
@@ -497,9 +530,29 @@ class NumbaSecondOrderEvaluator(SecondOrderEvaluator):
 
     name = "numba"
 
-    def __init__(self, model: Model):
+    def __init__(self, model: Model, first_order=None):
+        """``first_order``: the model's compiled first-order evaluator
+        (``NumbaEvaluator``; one is made on first use if not given)."""
         super().__init__(model)
         self._plans: dict[int, _Plan] = {}
+        self._first = first_order
+
+    def _first_order_columns(self, plan: _Plan, frame, Q: np.ndarray, reference: str) -> tuple:
+        """``(Jw (B, 6, nv), T (B, 4, 4))``: the frame's world Jacobian and
+        (not in world) its pose, from the lane-blocked first-order kernel
+        (``_take_columns``), where each velocity is one column of the path;
+        else empty arrays, and the kernels compute the columns one
+        configuration at a time."""
+        nv = self.model.nv
+        if not plan.one_column_each or len(Q) == 0:
+            return np.empty((0, 6, nv)), np.empty((0, 4, 4))
+        if self._first is None:
+            from .numba import NumbaEvaluator
+
+            self._first = NumbaEvaluator(self.model)
+        if reference == "world":
+            return self._first.jacobian(Q, frame, "world"), np.empty((0, 4, 4))
+        return self._first.jacobian_and_pose(Q, frame, "world")
 
     def plan(self, frame) -> _Plan:
         path = self.path(frame)
@@ -530,7 +583,7 @@ class NumbaSecondOrderEvaluator(SecondOrderEvaluator):
         check_output_bytes("jacobian_time_variation", batch, (6, self.model.nv))
         out = np.empty((len(Q), 6, self.model.nv))
         _jdot_kernel(Q, V, REFERENCES.index(reference), *plan.geometry(), plan.col_v, plan.col_tw, plan.last,
-                     plan.M, out)
+                     plan.M, *self._first_order_columns(plan, frame, Q, reference), out)
         return out.reshape(batch + (6, self.model.nv))
 
     def frame_acceleration(self, q, v, a, frame, reference="world", classical=False) -> np.ndarray:
@@ -541,7 +594,7 @@ class NumbaSecondOrderEvaluator(SecondOrderEvaluator):
         self._check_quaternions(plan, Q)
         out = np.empty((len(Q), 6))
         _acc_kernel(Q, V, A, REFERENCES.index(reference), bool(classical), *plan.geometry(), plan.col_v,
-                    plan.col_tw, plan.last, plan.M, out)
+                    plan.col_tw, plan.last, plan.M, *self._first_order_columns(plan, frame, Q, reference), out)
         return out.reshape(batch + (6,))
 
     def kinematic_hessian(self, q, frame, reference="world") -> np.ndarray:
@@ -553,7 +606,8 @@ class NumbaSecondOrderEvaluator(SecondOrderEvaluator):
         Q = self._flat(q)
         self._check_quaternions(plan, Q)
         out = np.empty((len(Q), 6, nv, nv))
-        _hessian_kernel(Q, REFERENCES.index(reference), *plan.geometry(), plan.col_v, plan.col_tw, plan.M, out)
+        _hessian_kernel(Q, REFERENCES.index(reference), *plan.geometry(), plan.col_v, plan.col_tw, plan.M,
+                        *self._first_order_columns(plan, frame, Q, reference), out)
         return out.reshape(batch + (6, nv, nv))
 
 
