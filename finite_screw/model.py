@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import FrameNotFoundError, InvalidInputError, JointNotFoundError, NotFoundError, URDFError
+from .rotations import frame_with_z
 
 __all__ = [
     "BALL",
@@ -430,7 +431,8 @@ def build_model(tree: KinematicTree, *, mimic: bool = True, floating_base: bool 
         elif kind.code == PRISMATIC:
             xi[i, 3:] = R @ j.axis
         elif kind.code == PLANAR:
-            K[i] = M_joint @ _frame_with_z(j.axis)
+            K[i] = M_joint.copy()
+            K[i, :3, :3] = M_joint[:3, :3] @ frame_with_z(j.axis)
         elif kind.code in (FLOATING, BALL):
             K[i] = M_joint.copy()
             K[i, :3, 3] = r  # a ball turns about its point
@@ -479,20 +481,6 @@ def build_model(tree: KinematicTree, *, mimic: bool = True, floating_base: bool 
         frame_roles=tuple(roles[i] for i in frame_node), joints=tuple(joints), nq=widths["nq"],
         nv=widths["nv"], mimic=dict(leaders), tree=tree, **arrays,
     )
-
-
-def _frame_with_z(axis: np.ndarray) -> np.ndarray:
-    """The minimal rotation taking e_z to ``axis`` (identity when axis = e_z)."""
-    n = np.asarray(axis, float) / np.linalg.norm(axis)
-    T = np.eye(4)
-    c = n[2]
-    if c < -1 + 1e-12:  # half-turn about x
-        T[:3, :3] = np.diag([1.0, -1.0, -1.0])
-        return T
-    k = np.cross([0.0, 0.0, 1.0], n)
-    Kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    T[:3, :3] = np.eye(3) + Kx + Kx @ Kx / (1 + c)
-    return T
 
 
 def _resolve_mimic(name: str, by_name: dict, where: str, error) -> tuple[str, float, float]:

@@ -25,6 +25,7 @@ import numpy as np
 
 from ._vec import as_float_array, check_finite, cross3, dot, skew
 from .errors import HalfTurnError, InvalidInputError
+from .rotations import quaternion_from_matrix
 
 __all__ = ["FiniteScrew", "triangle", "HALF_TURN_TOL"]
 
@@ -126,7 +127,7 @@ class FiniteScrew:
             )
         if np.any(np.linalg.det(R) < 0):
             raise InvalidInputError("T: the rotation block has det -1 (a reflection, not a rotation)")
-        q = _quaternion_from_rotation(R)
+        q = quaternion_from_matrix(R)
         q0, qv = q[..., :1], q[..., 1:]
         c = -0.5 * dot(p, qv)[..., None]
         b = q0 * p + cross3(p, qv)
@@ -373,28 +374,3 @@ def _finite_scalar(x, name: str) -> np.ndarray:
         raise InvalidInputError(f"{name}: cannot convert to a float64 array ({exc})") from None
     check_finite(arr, name)
     return arr
-
-
-def _quaternion_from_rotation(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion ``(q0, qx, qy, qz)`` with ``q0 >= 0`` (Shepperd's method:
-    divide by the largest of the four candidate components, never a small one)."""
-    r = R
-    tr = r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2]
-    diag = np.stack([tr, r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]], axis=-1)
-    k = np.argmax(diag, axis=-1)
-    d21, d02, d10 = r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]
-    s01, s02, s12 = r[..., 0, 1] + r[..., 1, 0], r[..., 0, 2] + r[..., 2, 0], r[..., 1, 2] + r[..., 2, 1]
-    big = np.sqrt(np.maximum(1 + 2 * np.take_along_axis(diag, k[..., None], -1)[..., 0] - tr, 1e-300))
-    # Candidates: 4 * q_k * q for each choice of k.
-    cands = np.stack(
-        [
-            np.stack([big * big, d21, d02, d10], axis=-1),
-            np.stack([d21, big * big, s01, s02], axis=-1),
-            np.stack([d02, s01, big * big, s12], axis=-1),
-            np.stack([d10, s02, s12, big * big], axis=-1),
-        ],
-        axis=-2,
-    )
-    q = np.take_along_axis(cands, k[..., None, None], -2)[..., 0, :] / (2 * big[..., None])
-    q = q / np.sqrt(np.sum(q * q, axis=-1, keepdims=True))
-    return np.where(q[..., :1] < 0, -q, q)

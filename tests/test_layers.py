@@ -28,6 +28,7 @@ LAYERS = {
     "finite_screw.errors": 0,
     "finite_screw._vec": 1,
     "finite_screw.screw": 1,
+    "finite_screw.rotations": 1,
     "finite_screw.algebra": 1,
     "finite_screw.model": 2,
     "finite_screw.settings": 3,
