@@ -1,6 +1,6 @@
-"""The one C extension: ``finite_screw.evaluators._fastcall``, the compiled
+"""The one C extension: ``finite_screw.evaluators.numba._fastcall``, the compiled
 evaluator's call path below numba's dispatcher (see the comment atop
-``finite_screw/evaluators/_fastcall.c``). It is optional: without a C
+``finite_screw/evaluators/numba/_fastcall.c``). It is optional: without a C
 compiler the build goes on without it, and the evaluator calls its kernels
 through numba's dispatcher instead (same numbers, slower small calls).
 Everything else about the package is in pyproject.toml."""
@@ -20,7 +20,7 @@ class BuildExt(build_ext):
 
 
 setup(
-    ext_modules=[Extension("finite_screw.evaluators._fastcall", ["finite_screw/evaluators/_fastcall.c"],
+    ext_modules=[Extension("finite_screw.evaluators.numba._fastcall", ["finite_screw/evaluators/numba/_fastcall.c"],
                            define_macros=[("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")], optional=True)],
     cmdclass={"build_ext": BuildExt},
 )

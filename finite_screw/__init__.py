@@ -8,8 +8,8 @@ The layers, bottom up (docs/model.md): ``errors``; the algebra (``screw``:
 front ends (``robots``, ``torch_backend``, ``compat``, ``cli``) and the harness
 ``finite_screw.validation``. Importing this package needs numpy alone.
 
-Conventions (stated once, here and in the README; derived in
-docs/conventions.md, docs/chains.md and docs/jacobians.md):
+Conventions (listed at a glance in docs/conventions.md; derived there and in
+docs/chains.md and docs/jacobians.md):
 
 - Instantaneous screws (twists) are ``(w; v)``, angular part first, in the
   fixed (space) frame; ``v`` is the velocity of the body point at the origin

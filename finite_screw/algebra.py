@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._vec import as_float_array, cross3, dot, skew
+from .vectors import as_float_array, cross3, dot, skew
 from .screw import FiniteScrew
 
 __all__ = ["cross", "hat", "twist_from_rate", "rate_from_twist"]

@@ -3,9 +3,10 @@
 A :class:`Robot` holds one :class:`~finite_screw.model.Model` (the joint
 screws and home poses, built once from a file) and evaluates it with the
 evaluator that ``backend`` picks: ``"numba"`` (compiled,
-``finite_screw/evaluators/numba.py``), ``"numpy"`` (the readable reference,
-``finite_screw/evaluators/numpy.py``) or ``"auto"`` (see
-``finite_screw.settings``). Torch is :meth:`Robot.to_torch`.
+``finite_screw/evaluators/numba/``), ``"numpy"`` (the readable reference,
+``finite_screw/evaluators/numpy/``) or ``"auto"`` (see
+``finite_screw.settings``), one per backend for the first and the second
+order (``finite_screw.evaluators.Evaluator``). Torch is :meth:`Robot.to_torch`.
 
 The math (docs/chains.md, docs/jacobians.md): every moving joint ``j`` has a
 unit home-pose screw ``xi_j``; at ``q_j`` its finite screw is Eq. 3; along the
@@ -16,12 +17,12 @@ makes the Jacobian columns.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 
 import numpy as np
 
-from ._vec import as_float_array
+from .vectors import as_float_array
+from .errors import InvalidInputError
 from .model import REFERENCES, JointInfo, KinematicTree, Model, build_model
 from .screw import FiniteScrew
 from .settings import resolve_backend
@@ -29,7 +30,6 @@ from .settings import resolve_backend
 __all__ = ["Robot", "JointInfo", "REFERENCES"]
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
 class Robot:
     """A kinematic tree evaluated with finite screws.
 
@@ -44,9 +44,25 @@ class Robot:
     angular velocity in its own frame. With ``mimic=True``, mimic followers
     take no entry: ``q_follower = multiplier * q_leader + offset``.
     ``neutral`` is the home configuration (MJCF's ``qpos0``).
+
+    A Robot holds its model (read-only: its evaluators are bound to it) and
+    one cache of evaluators, keyed by backend (``"auto"`` shares the entry of
+    the backend it resolved to); it is compared by identity, and pickles as
+    its model.
     """
 
-    model: Model
+    __slots__ = ("_model", "_evaluators")
+
+    def __init__(self, model: Model):
+        if not isinstance(model, Model):
+            raise InvalidInputError(f"model: expected a finite_screw.Model, got {type(model).__name__}")
+        self._model = model
+        self._evaluators = _EvaluatorCache(model)
+
+    @property
+    def model(self) -> Model:
+        """The :class:`~finite_screw.model.Model` this robot evaluates."""
+        return self._model
 
     # ------------------------------------------------------------------ building
 
@@ -149,55 +165,16 @@ class Robot:
     # ------------------------------------------------------------------ evaluation
 
     def evaluator(self, backend: str = "auto"):
-        """The evaluator ``backend`` picks, bound to this robot's model (cached):
-        it has ``forward_kinematics(q, frames, out)``, ``jacobian(q, frame,
-        reference, out)`` and ``jacobian_and_pose(q, frame, reference)``."""
-        cache = self.__dict__.get("_evaluators")
-        if cache is None:
-            cache = {}
-            object.__setattr__(self, "_evaluators", cache)  # frozen; this is a cache
-        try:
-            return cache[backend]
-        except KeyError:
-            pass
-        choice = resolve_backend(backend)
-        ev = cache.get(choice)
-        if ev is None:
-            if choice == "numba":
-                from .evaluators.numba import NumbaEvaluator
-
-                ev = NumbaEvaluator(self.model)
-            else:
-                from .evaluators.numpy import NumpyEvaluator
-
-                ev = NumpyEvaluator(self.model)
-            cache[choice] = ev
-        cache[backend] = ev
-        if backend == "auto":
-            self._bind_calls(ev)
-        return ev
-
-    def _bind_calls(self, ev) -> None:
-        """Where the default backend's evaluator offers them (the compiled one
-        with its C call path: ``NumbaEvaluator.robot_calls``), this robot's
-        ``forward_kinematics`` and ``jacobian`` become C callables that run its
-        small calls without this method's Python frame, and pass every other
-        call on to the methods below, unchanged. Not for a subclass that
-        overrides them."""
-        cls = type(self)
-        if cls.forward_kinematics is not Robot.forward_kinematics or cls.jacobian is not Robot.jacobian:
-            return
-        calls = getattr(ev, "robot_calls", None)
-        if calls is None:
-            return
-        for name, call in calls(Robot.forward_kinematics.__get__(self), Robot.jacobian.__get__(self)).items():
-            object.__setattr__(self, name, call)  # frozen; shadows the method on this instance only
+        """The evaluator ``backend`` picks, bound to this robot's model (cached;
+        ``finite_screw.evaluators.Evaluator``): first and second order."""
+        return self._evaluators[backend]
 
     def __getstate__(self):  # the evaluator cache is rebuilt after unpickling
         return {"model": self.model}
 
     def __setstate__(self, state):
-        object.__setattr__(self, "model", state["model"])
+        self._model = state["model"]
+        self._evaluators = _EvaluatorCache(self._model)
 
     def check_q(self, q, name: str = "q") -> np.ndarray:
         """``q`` as float64 ``(..., nq)``; InvalidInputError on a wrong shape or NaN/inf."""
@@ -223,11 +200,7 @@ class Robot:
         memory (``np.empty((F, B, 4, 4)).transpose(1, 0, 2, 3)``): each frame's
         ``(B, 4, 4)`` poses contiguous, pytorch-kinematics' layout.
         """
-        try:
-            ev = self._evaluators[backend]
-        except (AttributeError, KeyError):
-            ev = self.evaluator(backend)
-        return ev.forward_kinematics(q, frames, out)
+        return self._evaluators[backend].forward_kinematics(q, frames, out)
 
     def jacobian(self, q, frame: str | int, reference: str = "world", *, backend: str = "auto",
                  out=None) -> np.ndarray:
@@ -240,17 +213,13 @@ class Robot:
         returns). Columns of joints not between the frame and the root are 0.
         ``backend``, the memory limit and ``out``: as in ``forward_kinematics``.
         """
-        try:
-            ev = self._evaluators[backend]
-        except (AttributeError, KeyError):
-            ev = self.evaluator(backend)
-        return ev.jacobian(q, frame, reference, out)
+        return self._evaluators[backend].jacobian(q, frame, reference, out)
 
     def jacobian_and_pose(self, q, frame: str | int, reference: str = "world", *,
                           backend: str = "auto") -> tuple[np.ndarray, np.ndarray]:
         """``(jacobian(q, frame, reference), forward_kinematics(q, [frame])[..., 0, :, :])``
         from one pass."""
-        return self.evaluator(backend).jacobian_and_pose(q, frame, reference)
+        return self._evaluators[backend].jacobian_and_pose(q, frame, reference)
 
     def finite_screws(self, q) -> FiniteScrew:
         """Each frame's finite displacement from its home pose (the paper's S_f),
@@ -290,7 +259,7 @@ class Robot:
         Pinocchio's computeJointJacobiansTimeVariation + getFrameJacobianTimeVariation
         in each reference. Column j is ``sum_k (c_k x c_j) v_k`` over the joints k at
         or above j (docs/second_order.md)."""
-        return self._second_order(backend).jacobian_time_variation(q, v, frame, reference)
+        return self._evaluators[backend].jacobian_time_variation(q, v, frame, reference)
 
     def frame_acceleration(self, q, v, a, frame: str | int, reference: str = "world",
                            classical: bool = False, *, backend: str = "auto") -> np.ndarray:
@@ -303,7 +272,7 @@ class Robot:
         ``w x v`` (the frame origin's acceleration in local and
         local_world_aligned; in world, that of the body point at the world origin).
         """
-        return self._second_order(backend).frame_acceleration(q, v, a, frame, reference, classical)
+        return self._evaluators[backend].frame_acceleration(q, v, a, frame, reference, classical)
 
     def kinematic_hessian(self, q, frame: str | int, reference: str = "world", *,
                           backend: str = "auto") -> np.ndarray:
@@ -313,25 +282,33 @@ class Robot:
         getFrameKinematicHessian has the same indices; its numpy view must be read
         as ``H_pin.ravel(order="C").reshape(H_pin.shape, order="F")``
         (docs/second_order.md, "Index convention")."""
-        return self._second_order(backend).kinematic_hessian(q, frame, reference)
+        return self._evaluators[backend].kinematic_hessian(q, frame, reference)
 
-    def _second_order(self, backend: str):
-        """The second-order evaluator ``backend`` picks (cached): numpy
-        (``evaluators/second_order.py``) or numba (``evaluators/numba_second_order.py``)."""
-        choice = resolve_backend(backend)
-        cache = self.__dict__.get("_second_order_evs")
-        if cache is None:
-            cache = {}
-            object.__setattr__(self, "_second_order_evs", cache)  # frozen; this is a cache
-        ev = cache.get(choice)
+
+class _EvaluatorCache(dict):
+    """``backend -> evaluator`` for one model: a missing key builds the
+    evaluator its backend resolves to (``settings.resolve_backend``), once per
+    resolved backend. A hit is a plain dict lookup, which is why the Robot's
+    methods index it directly."""
+
+    __slots__ = ("model",)
+
+    def __init__(self, model: Model):
+        super().__init__()
+        self.model = model
+
+    def __missing__(self, backend):
+        choice = resolve_backend(backend)  # InvalidInputError for an unknown one
+        ev = self.get(choice)
         if ev is None:
             if choice == "numba":
-                from .evaluators.numba_second_order import NumbaSecondOrderEvaluator
+                from .evaluators.numba import NumbaEvaluator
 
-                ev = NumbaSecondOrderEvaluator(self.model, first_order=self.evaluator("numba"))
+                ev = NumbaEvaluator(self.model)
             else:
-                from .evaluators.second_order import SecondOrderEvaluator
+                from .evaluators.numpy import NumpyEvaluator
 
-                ev = SecondOrderEvaluator(self.model)
-            cache[choice] = ev
+                ev = NumpyEvaluator(self.model)
+            self[choice] = ev
+        self[backend] = ev
         return ev

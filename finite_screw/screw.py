@@ -23,8 +23,9 @@ from functools import reduce
 
 import numpy as np
 
-from ._vec import as_float_array, check_finite, cross3, dot, skew
+from .vectors import as_float_array, check_finite, cross3, dot, skew
 from .errors import HalfTurnError, InvalidInputError
+from .homogeneous import canonical, join, normalize, product, split
 from .rotations import quaternion_from_matrix
 
 __all__ = ["FiniteScrew", "triangle", "HALF_TURN_TOL"]
@@ -72,7 +73,7 @@ class FiniteScrew:
         norm2 = H[..., 0] ** 2 + dot(H[..., 1:4], H[..., 1:4]) / 4
         if np.any(norm2 < 1e-300):
             raise InvalidInputError("H: the real part (w, a) is zero, which is no displacement")
-        return cls(_normalize(H))
+        return cls(normalize(H))
 
     @classmethod
     def from_vector(cls, S) -> "FiniteScrew":
@@ -81,7 +82,7 @@ class FiniteScrew:
         a, b = S[..., :3], S[..., 3:]
         w = np.ones(S.shape[:-1] + (1,))
         c = (-dot(a, b) / 4)[..., None]
-        return cls(_normalize(np.concatenate([w, a, c, b], axis=-1)))
+        return cls(normalize(np.concatenate([w, a, c, b], axis=-1)))
 
     @classmethod
     def from_screw(cls, axis, point, angle, translation) -> "FiniteScrew":
@@ -106,7 +107,7 @@ class FiniteScrew:
         a = 2 * sin * s
         c = -t / 2 * sin
         b = 2 * sin * cross3(point, s) + t * cos * s
-        return cls(_join(w, a, c, b))
+        return cls(join(w, a, c, b))
 
     @classmethod
     def from_matrix(cls, T) -> "FiniteScrew":
@@ -204,7 +205,7 @@ class FiniteScrew:
 
     def as_matrix(self) -> np.ndarray:
         """The 4x4 transform, ``(..., 4, 4)`` (docs/conventions.md, ``H -> T``)."""
-        w, a, c, b = _split(self.homogeneous)
+        w, a, c, b = split(self.homogeneous)
         n2 = (w**2 + dot(a, a)[..., None] / 4)[..., None]
         A = skew(a)
         R = np.eye(3) + (w[..., None] * A + 0.5 * A @ A) / n2
@@ -221,7 +222,7 @@ class FiniteScrew:
 
     def translation(self) -> np.ndarray:
         """The translation ``p``, ``(..., 3)``."""
-        w, a, c, b = _split(self.homogeneous)
+        w, a, c, b = split(self.homogeneous)
         n2 = w**2 + dot(a, a)[..., None] / 4
         return (w * b - c * a + 0.5 * cross3(a, b)) / n2
 
@@ -233,7 +234,7 @@ class FiniteScrew:
         along the axis. A pure translation has ``angle = 0``, the axis along
         the motion and ``point = 0``; the identity reports axis ``e_z``.
         """
-        w, a, c, b = _split(_canonical(self.homogeneous))
+        w, a, c, b = split(canonical(self.homogeneous))
         na = np.sqrt(dot(a, a))
         turning = na > _PURE_TRANSLATION
         na_safe = np.where(turning, na, 1.0)[..., None]
@@ -256,7 +257,7 @@ class FiniteScrew:
 
     def log(self) -> np.ndarray:
         """The twist ``(w; v)`` whose ``exp`` is this screw, with ``|w|`` in ``[0, pi]``."""
-        w, a, c, b = _split(_canonical(self.homogeneous))
+        w, a, c, b = split(canonical(self.homogeneous))
         x = np.sqrt(dot(a, a)) / 2  # sin(theta/2)
         w0 = w[..., 0]
         theta = 2 * np.arctan2(x, w0)
@@ -288,7 +289,7 @@ class FiniteScrew:
             raise InvalidInputError(
                 f"other: batch shape {other.batch_shape} does not broadcast with {self.batch_shape}"
             ) from None
-        return FiniteScrew(_normalize(_product(self.homogeneous, other.homogeneous)))
+        return FiniteScrew(normalize(product(self.homogeneous, other.homogeneous)))
 
     def inverse(self) -> "FiniteScrew":
         """``-S`` (Eq. 28): ``S △ (-S) = (-S) △ S = 0``."""
@@ -326,45 +327,6 @@ def triangle(*screws: FiniteScrew) -> FiniteScrew:
 
 
 # --------------------------------------------------------------------- internals
-
-
-def _split(h: np.ndarray):
-    return h[..., :1], h[..., 1:4], h[..., 4:5], h[..., 5:8]
-
-
-def _product(h1: np.ndarray, h2: np.ndarray) -> np.ndarray:
-    """Homogeneous triangle product, ``h1`` applied first (docs/conventions.md, "Half-turns")."""
-    w1, a1, c1, b1 = _split(h1)
-    w2, a2, c2, b2 = _split(h2)
-    w = w1 * w2 - dot(a1, a2)[..., None] / 4
-    a = w2 * a1 + w1 * a2 - 0.5 * cross3(a1, a2)
-    c = w2 * c1 + w1 * c2 - (dot(a1, b2) + dot(a2, b1))[..., None] / 4
-    b = w2 * b1 + w1 * b2 - 0.5 * (cross3(a1, b2) + cross3(b1, a2)) + c2 * a1 + c1 * a2
-    return _join(w, a, c, b)
-
-
-def _join(w, a, c, b) -> np.ndarray:
-    """Concatenate the four parts, broadcasting their batch axes."""
-    batch = np.broadcast_shapes(w.shape[:-1], a.shape[:-1], c.shape[:-1], b.shape[:-1])
-    parts = [np.broadcast_to(x, batch + x.shape[-1:]) for x in (w, a, c, b)]
-    return np.concatenate(parts, axis=-1)
-
-
-def _normalize(h: np.ndarray) -> np.ndarray:
-    """Scale to ``w^2 + |a|^2/4 = 1`` and project onto ``w c + a.b/4 = 0``.
-
-    Rounding drifts both; without this a long chain slowly stops being rigid.
-    """
-    w, a, c, b = _split(h)
-    n = np.sqrt(w**2 + dot(a, a)[..., None] / 4)
-    w, a, c, b = w / n, a / n, c / n, b / n
-    k = w * c + dot(a, b)[..., None] / 4
-    return np.concatenate([w, a, c - k * w, b - k * a], axis=-1)
-
-
-def _canonical(h: np.ndarray) -> np.ndarray:
-    """The representative with ``w >= 0`` (``H`` and ``-H`` are one displacement)."""
-    return np.where(h[..., :1] < 0, -h, h)
 
 
 def _finite_scalar(x, name: str) -> np.ndarray:

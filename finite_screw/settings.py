@@ -1,14 +1,30 @@
 """The knobs users set, and the batch handling every evaluator shares.
 
-Two settings, each an environment variable with a function that sets it for
-the process (the function wins over the variable):
+Each setting is an environment variable with a function that sets it for
+the process (the function wins over the variable; ``None`` reads the
+variable again):
 
 - the **backend** that ``backend="auto"`` picks: :func:`set_backend` or
   ``$FINITE_SCREW_BACKEND`` (``"numba"``, ``"numpy"`` or ``"auto"``; auto:
   numba when it is installed, else numpy);
 - the **memory limit** on one result: :func:`set_max_output_bytes` or
   ``$FINITE_SCREW_MAX_BYTES`` (default 4 GiB). A larger result raises
-  InvalidInputError with the bytes it needs; stream it with :func:`iter_chunks`.
+  InvalidInputError with the bytes it needs; stream it with :func:`iter_chunks`;
+- the compiled evaluator's **thread count** for one large FK call (the
+  caller's thread included): :func:`set_threads` or ``$FINITE_SCREW_THREADS``
+  (default: the cores this process may run on, ``os.sched_getaffinity``,
+  else ``os.cpu_count``);
+- the compiled evaluator's **streaming thresholds**: FK results of
+  :func:`stream_min_bytes` or more are written with streaming stores
+  (:func:`set_stream_min_bytes`, ``$FINITE_SCREW_STREAM_MIN_BYTES``, default
+  8 MiB: a result this large leaves the caches anyway), except into an array
+  the evaluator allocates itself above :func:`fresh_pages_bytes`
+  (:func:`set_fresh_pages_bytes`, ``$FINITE_SCREW_FRESH_PAGES_BYTES``; default
+  glibc's largest mmap threshold, 4 MiB times the pointer size, 32 MiB on
+  64-bit, mallopt(3)): such an allocation comes as fresh pages that the
+  kernel zeroes as they are first touched, just before our store, which then
+  finds them in cache, where ordinary stores are cheaper. The core
+  benchmark's "streaming stores" rows measure both choices.
 
 This module imports numpy only: the numpy path never imports numba.
 """
@@ -18,6 +34,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
+import struct
 
 import numpy as np
 
@@ -38,19 +55,39 @@ __all__ = [
     "resolve_backend",
     "set_backend",
     "set_max_output_bytes",
+    "SMALL_RESULT_BYTES",
+    "THREADS_ENV",
+    "STREAM_MIN_BYTES_ENV",
+    "FRESH_PAGES_BYTES_ENV",
+    "DEFAULT_STREAM_MIN_BYTES",
+    "available_cores",
+    "default_fresh_pages_bytes",
+    "threads",
+    "set_threads",
+    "stream_min_bytes",
+    "set_stream_min_bytes",
+    "fresh_pages_bytes",
+    "set_fresh_pages_bytes",
 ]
 
 BACKENDS = ("auto", "numpy", "numba")
 BACKEND_ENV = "FINITE_SCREW_BACKEND"
 MAX_BYTES_ENV = "FINITE_SCREW_MAX_BYTES"
 DEFAULT_MAX_BYTES = 4 * 2**30
-#: Results below this size skip the limit check (it reads the environment).
-_SMALL_BYTES = 2**20
+#: Results below this size skip the limit check (it reads the environment);
+#: the compiled evaluator's lean calls take batches up to this result size.
+SMALL_RESULT_BYTES = 2**20
 #: The numpy path evaluates this much result per chunk: its temporaries are
 #: several times the result, and this bounds them.
 NUMPY_CHUNK_BYTES = 16 * 2**20
 
-_state: dict = {"backend": None, "max_bytes": None}
+THREADS_ENV = "FINITE_SCREW_THREADS"
+STREAM_MIN_BYTES_ENV = "FINITE_SCREW_STREAM_MIN_BYTES"
+FRESH_PAGES_BYTES_ENV = "FINITE_SCREW_FRESH_PAGES_BYTES"
+DEFAULT_STREAM_MIN_BYTES = 8 * 2**20
+
+_state: dict = {"backend": None, "max_bytes": None, "threads": None, "stream_min_bytes": None,
+                "fresh_pages_bytes": None}
 
 
 def numba_available() -> bool:
@@ -111,10 +148,83 @@ def max_output_bytes() -> int:
         raise InvalidInputError(f"{MAX_BYTES_ENV}: expected a number of bytes, got {value!r}") from None
 
 
+def _positive(n, name: str):
+    if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
+        raise InvalidInputError(f"{name}: expected a positive integer or None, got {n!r}")
+    return None if n is None else int(n)
+
+
+def _from_env(key: str, env: str, default):
+    """The setting ``key``: the setter's value, else ``$env`` (a positive
+    number), else ``default()``; InvalidInputError naming the variable."""
+    if _state[key] is not None:
+        return _state[key]
+    value = os.environ.get(env, "").strip()
+    if not value:
+        return default()
+    try:
+        n = int(float(value))
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise InvalidInputError(f"${env}: expected a positive integer, got {value!r}")
+    return n
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system
+    has one, else ``os.cpu_count()``), at least 1."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+def set_threads(n: int | None) -> None:
+    """How many threads (the caller's included) the compiled evaluator uses
+    for one large FK call; ``None`` reads ``$FINITE_SCREW_THREADS`` again
+    (default :func:`available_cores`). 1: every call on the calling thread."""
+    _state["threads"] = _positive(n, "n")
+
+
+def threads() -> int:
+    """The thread count of one large compiled FK call (:func:`set_threads`)."""
+    return _from_env("threads", THREADS_ENV, available_cores)
+
+
+def set_stream_min_bytes(n: int | None) -> None:
+    """FK results of at least ``n`` bytes are written with streaming stores;
+    ``None`` reads ``$FINITE_SCREW_STREAM_MIN_BYTES`` again (default 8 MiB)."""
+    _state["stream_min_bytes"] = _positive(n, "n")
+
+
+def stream_min_bytes() -> int:
+    """The smallest FK result (bytes) written with streaming stores."""
+    return _from_env("stream_min_bytes", STREAM_MIN_BYTES_ENV, lambda: DEFAULT_STREAM_MIN_BYTES)
+
+
+def default_fresh_pages_bytes() -> int:
+    """glibc's largest mmap threshold, ``4 MiB * sizeof(void *)`` (32 MiB on
+    64-bit, mallopt(3)): larger allocations are always fresh pages."""
+    return 4 * 2**20 * struct.calcsize("P")
+
+
+def set_fresh_pages_bytes(n: int | None) -> None:
+    """Results the evaluator allocates itself above ``n`` bytes are not
+    streamed (fresh pages: module docstring); ``None`` reads
+    ``$FINITE_SCREW_FRESH_PAGES_BYTES`` again (default
+    :func:`default_fresh_pages_bytes`)."""
+    _state["fresh_pages_bytes"] = _positive(n, "n")
+
+
+def fresh_pages_bytes() -> int:
+    """Above this size (bytes) an allocated FK result is not streamed."""
+    return _from_env("fresh_pages_bytes", FRESH_PAGES_BYTES_ENV, default_fresh_pages_bytes)
+
+
 def check_output_bytes(what: str, batch: tuple, inner: tuple) -> None:
     """InvalidInputError when a result of shape ``batch + inner`` exceeds ``max_output_bytes()``."""
     n = 8 * math.prod(batch) * math.prod(inner)
-    if n <= _SMALL_BYTES:
+    if n <= SMALL_RESULT_BYTES:
         return
     limit = max_output_bytes()
     if n > limit:

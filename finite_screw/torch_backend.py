@@ -2,7 +2,7 @@
 
 :class:`TorchRobot` is the public torch face of a :class:`~finite_screw.Robot`:
 it checks input and picks a path; the math is the torch evaluator
-(``finite_screw/evaluators/torch.py``), which packs the robot's
+(``finite_screw/evaluators/torch/``), which packs the robot's
 :class:`~finite_screw.model.Model` once (docs/model.md) and evaluates the
 chain of finite screws (docs/chains.md) and the derivative law's Jacobian
 (Eq. 22-25, docs/jacobians.md) vectorised over the batch.
@@ -29,7 +29,7 @@ Paths:
   ``forward_kinematics`` (and ``frame_poses``) runs the compiled evaluator
   (``Robot.evaluator("numba")``, into a frame-major ``out=``: each frame's
   poses contiguous) inside a ``torch.autograd.Function`` whose backward is exact:
-  ``dL/dq_k = sum_{f below k} <G_f T_f^T, hat(xi_k)>`` (``_torch_grad.py``).
+  ``dL/dq_k = sum_{f below k} <G_f T_f^T, hat(xi_k)>`` (``evaluators/torch/grad.py``).
   The backward is one compiled pass; when a graph of the gradient is asked
   for (``create_graph=True``: a Hessian, a gradient penalty) it is the same
   formula in torch ops over the plain path's poses, so the fast path is
@@ -50,6 +50,7 @@ their refusal is reported as the plain path reports it.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -61,12 +62,22 @@ except ImportError:  # pragma: no cover - exercised only without torch
     ) from None
 
 from .errors import InvalidInputError
-from ._torch_grad import gradient_rows, stacked_gradient_rows
-from .evaluators.torch import TorchModel
-from .model import FIXED, ONE_DOF, Model, check_reference
+from .evaluators.torch import TorchConstants
+from .evaluators.torch import second_order as so
+from .evaluators.torch.grad import gradient_rows, stacked_gradient_rows
+from .model import FIXED, ONE_DOF, check_reference
 from .settings import numba_available
 
 __all__ = ["TorchRobot", "default_device"]
+
+
+def _is_robot(obj) -> bool:
+    """Whether ``obj`` is a :class:`~finite_screw.robot.Robot` (or a subclass's).
+    The class is looked up among the loaded modules, not imported: robot.py's
+    ``to_torch`` imports this module, and an import back would close a circle;
+    a Robot can only exist once robot.py has been loaded."""
+    robot_module = sys.modules.get("finite_screw.robot")
+    return robot_module is not None and isinstance(obj, robot_module.Robot)
 
 
 def default_device() -> torch.device:
@@ -92,9 +103,7 @@ class TorchRobot:
     """
 
     def __init__(self, robot, dtype=None, device=None, fast: bool = True):
-        # A Robot is recognised by its Model (importing Robot here would tie
-        # this module and robot.py, whose to_torch imports it, into a circle).
-        if not isinstance(getattr(robot, "model", None), Model):
+        if not _is_robot(robot):
             raise InvalidInputError(f"robot: expected a finite_screw.Robot, got {type(robot).__name__}")
         dtype = torch.float64 if dtype is None else dtype
         if dtype not in (torch.float32, torch.float64):
@@ -104,21 +113,21 @@ class TorchRobot:
         self.dtype = dtype
         self.device = default_device() if device is None else torch.device(device)
         self.fast = bool(fast)
-        self._tm = TorchModel(model, dtype, self.device)
+        self._tm = TorchConstants(model, dtype, self.device)
         self._frame_node = tuple(int(n) for n in model.frame_node)
         self._all_frames = tuple(range(len(model.frame_names)))
         self._all_nodes = self._frame_node
         # Multi-DoF joints whose quaternion the input check looks at: (name, first q entry).
         self._quaternions = tuple((j.name, j.q_index + (3 if j.type == "floating" else 0))
                                   for j in model.joints if j.type in ("floating", "ball"))
-        self._fast_grad = self._fast_plan() if self.fast and self.device.type == "cpu" else None
+        self._fast_grad = self._fast_backward() if self.fast and self.device.type == "cpu" else None
         kw = dict(dtype=dtype, device=self.device)
         self._lower = torch.tensor(np.asarray(model.lower, float), **kw)
         self._upper = torch.tensor(np.asarray(model.upper, float), **kw)
         self._neutral = torch.tensor(np.asarray(model.neutral, float), **kw)
         self._tm.plan(self._all_nodes)  # built now, so that a first traced call finds it
 
-    def _fast_plan(self):
+    def _fast_backward(self):
         """The backward's constants, or None where the fast path does not apply
         (the module docstring says when)."""
         m = self.model
@@ -126,7 +135,7 @@ class TorchRobot:
         all_frames = np.array_equal(m.frame_node, np.arange(m.n_nodes))
         if m.nq == 0 or not one_dof or not all_frames or not numba_available():
             return None
-        from ._torch_grad import FKGrad
+        from .evaluators.torch.grad import FKGrad
 
         return FKGrad(m)
 
@@ -188,14 +197,8 @@ class TorchRobot:
             self._check_values(q, name)
 
     def _check_values(self, q: torch.Tensor, name: str) -> None:
-        # One reduction instead of an elementwise test: a NaN or inf anywhere
-        # makes the sum non-finite (a finite sum that overflows is let through).
         q = q.detach()
-        if not math.isfinite(float(q.sum())):
-            bad = torch.nonzero(~torch.isfinite(q))
-            if len(bad):
-                raise InvalidInputError(f"{name}: {len(bad)} non-finite entries (NaN or inf), first at index "
-                                        f"{tuple(bad[0].tolist())}")
+        so.check_finite(q, name)
         for joint, k in self._quaternions:
             quat = q[..., k:k + 4]
             if bool(((quat * quat).sum(-1) < 1e-24).any()):
@@ -328,38 +331,30 @@ class TorchRobot:
         return torch.from_numpy(_frame_major_fk(self, qf, frames)).to(self.dtype).transpose(0, 1)
 
     # ------------------------------------------------------------------ velocity, acceleration, Hessian
-    # Robot's second-order family over tensors (finite_screw/evaluators/torch_second_order.py,
+    # Robot's second-order family over tensors (finite_screw/evaluators/torch/second_order.py,
     # docs/second_order.md): torch ops only, differentiable to any order.
 
     def frame_velocity(self, q, v, frame, reference: str = "world") -> torch.Tensor:
         """``J(q) @ v``, ``(..., 6)``, ``(linear; angular)`` in ``reference``."""
-        from .evaluators import torch_second_order as so
-
         q, v = so.check(self, reference, q=q, v=v)
         return (self.jacobian(q, frame, reference) @ v[..., None])[..., 0]
 
     def jacobian_time_variation(self, q, v, frame, reference: str = "world") -> torch.Tensor:
         """``d/dt J(q(t))`` at velocity ``v``, ``(..., 6, nv)`` (Robot.jacobian_time_variation)."""
-        from .evaluators import torch_second_order as so
-
-        tp = so.plan(self.model, frame, self.dtype, self.device)
+        tp = so.frame_columns(self.model, frame, self.dtype, self.device)
         q, v = so.check(self, reference, q=q, v=v)
         return so.jacobian_time_variation(self.model, q, v, frame, reference, tp)
 
     def frame_acceleration(self, q, v, a, frame, reference: str = "world",
                            classical: bool = False) -> torch.Tensor:
         """The frame's spatial (or ``classical``) acceleration, ``(..., 6)`` (Robot.frame_acceleration)."""
-        from .evaluators import torch_second_order as so
-
-        tp = so.plan(self.model, frame, self.dtype, self.device)
+        tp = so.frame_columns(self.model, frame, self.dtype, self.device)
         q, v, a = so.check(self, reference, q=q, v=v, a=a)
         return so.frame_acceleration(self.model, q, v, a, frame, reference, bool(classical), tp)
 
     def kinematic_hessian(self, q, frame, reference: str = "world") -> torch.Tensor:
         """``H[..., i, j, k] = d J[..., i, j] / d q_k``, ``(..., 6, nv, nv)`` (Robot.kinematic_hessian)."""
-        from .evaluators import torch_second_order as so
-
-        tp = so.plan(self.model, frame, self.dtype, self.device)
+        tp = so.frame_columns(self.model, frame, self.dtype, self.device)
         (q,) = so.check(self, reference, q=q)
         return so.kinematic_hessian(self.model, q, frame, reference, tp)
 
@@ -367,7 +362,7 @@ class TorchRobot:
 class _FastFK(torch.autograd.Function):
     """The compiled FK, ``q (B, nq) -> T (B, K, 4, 4)`` (``split``: a tuple of
     ``K`` tensors ``(B, 4, 4)``, one per frame), with the exact backward of
-    ``_torch_grad.py``."""
+    ``evaluators/torch/grad.py``."""
 
     @staticmethod
     def forward(ctx, q, tr, frames, split):

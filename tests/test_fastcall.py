@@ -37,9 +37,11 @@ _CACHE: dict = {}
 
 
 def _fastcall():
-    from finite_screw.evaluators import numba as nb
-
-    return nb._fastcall
+    try:
+        from finite_screw.evaluators.numba import _fastcall
+    except ImportError:
+        return None
+    return _fastcall
 
 
 needs_c = pytest.mark.skipif(numba_available() and _fastcall() is None,
@@ -302,7 +304,7 @@ def test_no_reference_leaks():
 
 def _count_rounds(calls, q, Q2, Q40, nan, frame, reference, ev):
     watched = [q, Q2, Q40, nan, frame, reference, ev.forward_kinematics, ev.jacobian, ev._all,
-               ev._jacobian_kernels[(frame, reference)]]
+               ev._jacobian_plans[(frame, reference)][1]]
     before, none_before = [sys.getrefcount(x) for x in watched], sys.getrefcount(None)
     rounds = 200
     for _ in range(rounds):
@@ -327,16 +329,6 @@ def test_the_c_objects_refuse_bad_arguments():
         fc.Kernel(1, m, 1, (6, -1), 8, 8)
     with pytest.raises(TypeError):
         fc.Kernel(1, [[0.0]], 1, (6, 1), 8, 8)
-    with pytest.raises(ValueError, match="Lean"):
-        fc.Lean({}, print, ("out",), 1, 1, (None,))
-    with pytest.raises(ValueError, match="Lean"):
-        fc.Lean({}, 42, ("frames", "out"), 1, 2, (None, None))
-    with pytest.raises(ValueError, match="Lean"):
-        fc.Lean({}, print, ("frame", "reference", "out"), 2, 4, ("world", None))
-    with pytest.raises(ValueError, match="Lean"):
-        fc.Lean({}, print, ("frame", "reference", "out"), 1, 3, (None,))
-    with pytest.raises(ValueError, match="names"):
-        fc.Lean({}, print, ("frames", 3), 1, 2, (None, None))
 
 
 # --------------------------------------------------------------------------
@@ -345,9 +337,9 @@ def test_the_c_objects_refuse_bad_arguments():
 
 def _robot_forms(robot, q):
     """Every way of calling Robot.forward_kinematics / jacobian: ``{label: call(obj)}``,
-    ``obj`` the robot or, for the reference, ``None`` (the class's methods, unshadowed)."""
+    ``obj`` a robot of the same model (its default evaluator with or without the C call path)."""
     def on(obj, name):
-        return getattr(robot, name) if obj is not None else getattr(Robot, name).__get__(robot)
+        return getattr(obj, name)
 
     f, R = "panda_hand", "local_world_aligned"
     return {
@@ -383,14 +375,33 @@ def _outcome(call):
         return type(exc), str(exc)
 
 
-def test_robot_calls_behave_as_the_methods():
+def test_robot_methods_are_never_rebound():
+    """The code that runs for a call is the class's method: a Robot has no
+    instance dict to shadow it in, before or after its first call."""
     robot = Robot.from_urdf(robots.urdf_path("panda"))
     q = _q(robot, read_tree(robots.urdf_path("panda").read_text()), None, "uniform")
-    robot.forward_kinematics(q)  # binds backend="auto"
-    built = _fastcall() is not None
-    assert ("forward_kinematics" in robot.__dict__) is built and ("jacobian" in robot.__dict__) is built
+    robot.forward_kinematics(q)
+    robot.jacobian(q, "panda_hand")
+    assert not hasattr(robot, "__dict__")
+    for name in ("forward_kinematics", "jacobian", "jacobian_and_pose", "kinematic_hessian"):
+        assert getattr(robot, name).__func__ is getattr(Robot, name)
+    ev = robot.evaluator("numba")
+    for name in ("forward_kinematics", "jacobian"):
+        assert getattr(ev, name).__func__ is getattr(type(ev), name)
+
+
+def test_robot_calls_behave_as_the_python_path():
+    """Every form of call, through a Robot whose default evaluator takes the C
+    call path, gives what the Python path (``fastcall=False``) gives: the same
+    numbers, or the same typed error with the same message."""
+    from finite_screw.evaluators.numba import NumbaEvaluator
+
+    robot = Robot.from_urdf(robots.urdf_path("panda"))
+    plain = Robot(robot.model)
+    plain._evaluators["auto"] = plain._evaluators["numba"] = NumbaEvaluator(robot.model, fastcall=False)
+    q = _q(robot, read_tree(robots.urdf_path("panda").read_text()), None, "uniform")
     for label, call in _robot_forms(robot, q).items():
-        got, want = _outcome(lambda: call(robot)), _outcome(lambda: call(None))
+        got, want = _outcome(lambda: call(robot)), _outcome(lambda: call(plain))
         assert got[0] == want[0], (label, got, want)
         if got[0] == "ok":
             assert np.abs(got[1] - want[1]).max() <= TOL, label
@@ -409,7 +420,6 @@ def test_robot_calls_agree_with_numpy_and_survive_pickling():
             for reference in REFERENCES:
                 J = r.jacobian(q, "panda_link5", reference)
                 assert np.abs(J - r.jacobian(q, "panda_link5", reference, backend="numpy")).max() <= TOL
-    assert "jacobian" not in pickle.loads(pickle.dumps(robot)).__dict__  # rebound on first use
 
 
 def test_a_subclass_keeps_its_overrides():
@@ -419,13 +429,13 @@ def test_a_subclass_keeps_its_overrides():
             return super().jacobian(q, frame, reference, backend=backend, out=out)
 
     robot = Logged.from_urdf(robots.urdf_path("panda"))
-    object.__setattr__(robot, "seen", [])
+    robot.seen = []
     q = np.zeros(robot.nq)
     robot.forward_kinematics(q)
     robot.jacobian(q, "panda_hand")
     robot.jacobian(q, "panda_hand")
     assert robot.seen == ["panda_hand", "panda_hand"]
-    assert "jacobian" not in robot.__dict__ and "forward_kinematics" not in robot.__dict__
+    assert "jacobian" not in robot.__dict__ and "forward_kinematics" not in robot.__dict__  # only "seen"
 
 
 def test_robot_calls_introspect_as_the_methods():

@@ -1,4 +1,4 @@
-"""The compiled evaluator (finite_screw/evaluators/numba.py).
+"""The compiled evaluator (finite_screw/evaluators/numba/).
 
 The kernels must agree with the readable numpy evaluator to 1e-13 (FK and
 every Jacobian reference), on a default subset of robots (a serial arm with a
@@ -33,7 +33,7 @@ import numpy as np
 import pytest
 
 import finite_screw.settings
-from finite_screw import Robot, iter_chunks, robots
+from finite_screw import Robot, iter_chunks, robots, settings
 from finite_screw.errors import FrameNotFoundError, InvalidInputError
 from finite_screw.settings import BACKEND_ENV, DEFAULT_MAX_BYTES, MAX_BYTES_ENV, numba_available
 
@@ -42,10 +42,13 @@ from robot_utils import (ALL_ROBOTS, FD_RTOL, fd_jacobians, neutral_q, random_tr
 
 AVAILABLE = numba_available()
 if AVAILABLE:
-    from finite_screw.evaluators import numba as kernels
     from finite_screw.evaluators.numba import BLOCK_MIN_BATCH, LANES, SINCOS_LIMIT
+    from finite_screw.evaluators.numba import evaluator as evaluator_module
+    from finite_screw.evaluators.numba import layout, sincos
+    from finite_screw.evaluators.numba import threads as threads_module
 else:  # pragma: no cover - depends on the install; the numba tests skip
-    kernels, BLOCK_MIN_BATCH, LANES, SINCOS_LIMIT = None, 8, 32, 1e5
+    evaluator_module = layout = sincos = threads_module = None
+    BLOCK_MIN_BATCH, LANES, SINCOS_LIMIT = 8, 32, 1e5
 
 needs_numba = pytest.mark.skipif(not AVAILABLE, reason="numba is not installed ('finite-screw[fast]')")
 
@@ -275,8 +278,8 @@ def test_sincos_against_libm():
         [0.0, -0.0, 1e-300, -1e-300, 5e-324, 1e-8, -1e-8],
         np.random.default_rng(0).uniform(-SINCOS_LIMIT, SINCOS_LIMIT, 20000),
     ])
-    sin = np.array([kernels._sincos(float(v))[0] for v in x])
-    cos = np.array([kernels._sincos(float(v))[1] for v in x])
+    sin = np.array([sincos._sincos(float(v))[0] for v in x])
+    cos = np.array([sincos._sincos(float(v))[1] for v in x])
     ref_sin = np.array([math.sin(v) for v in x])
     ref_cos = np.array([math.cos(v) for v in x])
     # Within about an ulp of libm, absolutely and (sin near 0) relatively.
@@ -614,10 +617,10 @@ def test_memory_limit_names_the_bytes(monkeypatch, backend):
 @needs_numba
 @pytest.mark.parametrize("case", DEFAULT_CASES)
 def test_streaming_stores_write_the_same_result(monkeypatch, case):
-    """Results of ``STREAM_MIN_BYTES`` or more take the streaming writer;
+    """Results of ``settings.stream_min_bytes()`` or more take the streaming writer;
     forced on every size here (threaded and short last blocks, a frame
     subset, one configuration), it writes what the numpy path computes."""
-    monkeypatch.setattr(kernels, "STREAM_MIN_BYTES", 0)
+    monkeypatch.setenv(settings.STREAM_MIN_BYTES_ENV, "1")
     robot, tree, _, _ = load(case)
     Q = configurations(robot, tree, BIG, "special")
     ref = numpy_fk(robot, Q)
@@ -633,40 +636,41 @@ def test_streaming_stores_write_the_same_result(monkeypatch, case):
 
 @needs_numba
 def test_a_large_result_streams():
-    """A panda batch above ``STREAM_MIN_BYTES`` (the default threshold)."""
+    """A panda batch above ``settings.stream_min_bytes()`` (the default threshold)."""
     robot, tree, _, _ = load("panda")
-    B = kernels.STREAM_MIN_BYTES // (len(robot.frame_names) * 128) + 37
+    B = settings.stream_min_bytes() // (len(robot.frame_names) * 128) + 37
     Q = configurations(robot, tree, B, "uniform")
     assert np.abs(robot.forward_kinematics(Q, backend="numba") - numpy_fk(robot, Q)).max() <= TOL
 
 
 @needs_numba
 def test_which_results_stream(monkeypatch):
-    """The documented choice: streaming stores from ``STREAM_MIN_BYTES`` up,
-    into our own arrays only below ``FRESH_PAGES_BYTES``, into ``out=`` at
+    """The documented choice: streaming stores from ``stream_min_bytes()`` up,
+    into our own arrays only below ``fresh_pages_bytes()``, into ``out=`` at
     any size above the minimum; never with ``stream=False``. (Speed is the
     benchmark's business.)"""
     from finite_screw.evaluators.numba import NumbaEvaluator
 
     robot = _fresh_panda()
     seen = []
-    serial, part = kernels._fk_serial, kernels._fk_part
+    serial, part = evaluator_module._fk_serial, threads_module._fk_part
 
     def spy(Q, m, out, mode):
-        seen.append(mode & kernels._STREAM)
+        seen.append(mode & layout._STREAM)
         return serial(Q, m, out, mode)
 
     def spy_part(Q, start, stop, m, out, mode):  # a large batch's chunks (_fk_split)
-        seen.append(mode & kernels._STREAM)
+        seen.append(mode & layout._STREAM)
         return part(Q, start, stop, m, out, mode)
 
-    monkeypatch.setattr(kernels, "_fk_serial", spy)
-    monkeypatch.setattr(kernels, "_fk_part", spy_part)
+    monkeypatch.setattr(evaluator_module, "_fk_serial", spy)
+    monkeypatch.setattr(threads_module, "_fk_serial", spy)
+    monkeypatch.setattr(threads_module, "_fk_part", spy_part)
     per = len(robot.frame_names) * 128
     for ev, stream in ((robot.evaluator("numba"), True), (NumbaEvaluator(robot.model, stream=False), False)):
-        for nbytes, use_out, expected in [(2**20, False, 0), (kernels.STREAM_MIN_BYTES, False, 1),
-                                          (kernels.FRESH_PAGES_BYTES + per, False, 0),
-                                          (kernels.FRESH_PAGES_BYTES + per, True, 1), (2**20, True, 0)]:
+        for nbytes, use_out, expected in [(2**20, False, 0), (settings.stream_min_bytes(), False, 1),
+                                          (settings.fresh_pages_bytes() + per, False, 0),
+                                          (settings.fresh_pages_bytes() + per, True, 1), (2**20, True, 0)]:
             q = np.zeros((-(-nbytes // per), robot.nq))
             out = np.empty((q.shape[0], len(robot.frame_names), 4, 4)) if use_out else None
             ev.forward_kinematics(q, None, out)
@@ -681,8 +685,8 @@ def test_which_results_stream(monkeypatch):
 @pytest.fixture
 def split_everything(monkeypatch):
     """Every FK batch split, in chunks of one lane block (a short last one)."""
-    monkeypatch.setattr(kernels, "SPLIT_MIN_BYTES", 0)
-    monkeypatch.setattr(kernels, "SPLIT_CHUNK", LANES)
+    monkeypatch.setattr(evaluator_module, "SPLIT_MIN_BYTES", 0)
+    monkeypatch.setattr(threads_module, "SPLIT_CHUNK", LANES)
 
 
 @needs_numba
@@ -705,12 +709,11 @@ def test_split_batches_are_the_serial_bits(split_everything, case):
     frame_major = np.full((T.shape[1], T.shape[0], 4, 4), np.nan).transpose(1, 0, 2, 3)
     assert split.forward_kinematics(Q, None, frame_major) is frame_major and np.array_equal(frame_major, T)
     streaming = NumbaEvaluator(robot.model, stream="always")
-    kernels_min = kernels.STREAM_MIN_BYTES
+    settings.set_stream_min_bytes(1)
     try:
-        kernels.STREAM_MIN_BYTES = 0
         assert np.array_equal(streaming.forward_kinematics(Q), T)
     finally:
-        kernels.STREAM_MIN_BYTES = kernels_min
+        settings.set_stream_min_bytes(None)
     read_only = np.broadcast_to(Q[0], (2 * LANES, robot.nq))  # copied once, not per chunk
     assert np.array_equal(split.forward_kinematics(read_only), serial.forward_kinematics(read_only))
 
@@ -962,3 +965,51 @@ def test_bench_writes_its_reports(tmp_path, monkeypatch):
     assert not list(tmp_path.glob(".*tmp*"))  # the atomic writes left no temporary file
     args.torch_threads = 0
     assert bench.main(args) == 2  # refused: --torch-threads >= 1
+
+
+# --------------------------------------------------------------------------
+# The thread count and the streaming thresholds are settings
+# --------------------------------------------------------------------------
+
+
+def test_thread_and_streaming_settings_default_to_the_machine_and_are_overridable(monkeypatch):
+    import os
+    import struct
+
+    for env in (settings.THREADS_ENV, settings.STREAM_MIN_BYTES_ENV, settings.FRESH_PAGES_BYTES_ENV):
+        monkeypatch.delenv(env, raising=False)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    assert settings.threads() == cores
+    assert settings.stream_min_bytes() == 8 * 2**20
+    assert settings.fresh_pages_bytes() == 4 * 2**20 * struct.calcsize("P")  # glibc's DEFAULT_MMAP_THRESHOLD_MAX
+    monkeypatch.setenv(settings.THREADS_ENV, "3")
+    assert settings.threads() == 3
+    try:
+        settings.set_threads(1)  # the setter wins over the variable
+        assert settings.threads() == 1
+    finally:
+        settings.set_threads(None)
+    assert settings.threads() == 3
+    monkeypatch.setenv(settings.STREAM_MIN_BYTES_ENV, "many")
+    with pytest.raises(InvalidInputError, match=settings.STREAM_MIN_BYTES_ENV):
+        settings.stream_min_bytes()
+    for bad in (0, -1, 2.5, True, "4"):
+        with pytest.raises(InvalidInputError, match="n:"):
+            settings.set_fresh_pages_bytes(bad)
+
+
+@needs_numba
+@pytest.mark.parametrize("n", [1, 3])
+def test_any_thread_count_gives_the_serial_bits(split_everything, n):
+    """``set_threads(1)``: no helper; 3: two helpers. The bits are the serial call's either way."""
+    from finite_screw.evaluators.numba import NumbaEvaluator
+
+    robot, tree, _, _ = load("panda")
+    Q = configurations(robot, tree, 7 * LANES + 3, "uniform")
+    expected = NumbaEvaluator(robot.model, threads=False).forward_kinematics(Q)
+    try:
+        settings.set_threads(n)
+        assert np.array_equal(NumbaEvaluator(robot.model).forward_kinematics(Q), expected)
+        assert threads_module._helper_pool()[1] == n - 1
+    finally:
+        settings.set_threads(None)

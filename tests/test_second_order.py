@@ -29,7 +29,7 @@ import pytest
 import finite_screw as fs
 from finite_screw import robots
 from finite_screw.errors import FrameNotFoundError, InvalidInputError
-from finite_screw.evaluators.second_order import bracket
+from finite_screw.algebra import cross as bracket
 from finite_screw.model import Joint, KinematicTree
 
 from robot_utils import integrate, random_tree_urdf, sample_q, skew

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import ONE_DOF, Model
+from ...model import ONE_DOF, Model
 
 __all__ = ["FKGrad", "gradient_rows", "stacked_gradient_rows"]
 
@@ -156,7 +156,7 @@ def _compiled_kernel():
             import numba
         except ImportError:  # pragma: no cover - exercised only without numba
             raise ImportError("the compiled FK backward needs numba: pip install 'finite-screw[fast]'") from None
-        # FMA contraction only, as in evaluators/numba.py (1.06x on this pass at B = 1000); every
+        # FMA contraction only, as in evaluators/numba/ (1.06x on this pass at B = 1000); every
         # other IEEE rule kept.
         _KERNEL = numba.njit(cache=True, nogil=True, fastmath={"contract"}, error_model="numpy")(_fk_vjp)
     return _KERNEL

@@ -1,4 +1,5 @@
-"""Small batched 3-vector helpers and input checks shared by the core.
+"""Small batched 3-vector helpers and input checks shared by the core and the
+evaluators (an internal module: not part of the user API).
 
 ``np.cross`` and ``np.einsum`` are general but slow for the tiny, heavily
 batched vectors the kinematics uses; these spell the components out.

@@ -1,6 +1,6 @@
 """The torch evaluator: a :class:`~finite_screw.model.Model` packed once for torch.
 
-The math is the numpy evaluator's (``evaluators/numpy.py``), vectorised over
+The math is the numpy evaluator's (``evaluators/numpy/``), vectorised over
 the batch and over the nodes of each level of the tree:
 
 - The chain's finite screw of a node is ``S_j △ S_chain(parent)``
@@ -40,10 +40,13 @@ from functools import lru_cache
 import numpy as np
 import torch
 
-from ..model import BALL, BASIS, FIXED, FLOATING, ONE_DOF, PLANAR, PRISMATIC, REVOLUTE, Model
-from ..screw import FiniteScrew, _product
+from ...homogeneous import product as _product
+from ...model import BALL, BASIS, FIXED, FLOATING, ONE_DOF, PLANAR, PRISMATIC, WIDTHS, Model
+from ...screw import FiniteScrew
+from .algebra import normalize, product
+from .joints import MOTIONS, ONE_DOF_U
 
-__all__ = ["TorchModel", "Plan"]
+__all__ = ["TorchConstants", "Plan"]
 
 MULTI = (FLOATING, PLANAR, BALL)
 
@@ -156,7 +159,7 @@ def _vw_rolled(P: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------
 
 
-class TorchModel:
+class TorchConstants:
     """A :class:`Model`'s constants as tensors of one dtype and device.
 
     Per node: ``u`` and ``L_u`` of its 1-DoF joint, the form of ``T(H) @ M``
@@ -199,10 +202,8 @@ class TorchModel:
         col_wv = np.zeros((N, 32, 6))
         for i in range(N):
             code, xi = kind[i], model.xi[i]
-            if code == REVOLUTE:
-                self.u[i, 1:4], self.u[i, 5:8] = 2 * xi[:3], 2 * xi[3:]
-            elif code == PRISMATIC:
-                self.u[i, 5:8] = xi[3:]
+            if code in ONE_DOF_U:
+                self.u[i] = ONE_DOF_U[code](xi)
             self.L[i] = _left_matrix(self.u[i])
             # (T(H) M)_top = T(H)_top @ M: each row right-multiplied by M.
             pose[i, :, :12] = P_pose @ np.kron(np.eye(3), model.M[i])
@@ -273,7 +274,7 @@ class TorchModel:
     def finite_screws(self, qT: torch.Tensor, nodes: tuple) -> torch.Tensor:
         """Normalised ``H`` of ``nodes``, ``(n, 8, B)``."""
         plan = self.plan(nodes)
-        return normalize_c(plan.chain(qT).index_select(0, plan.target_rows))
+        return normalize(plan.chain(qT).index_select(0, plan.target_rows), dim=-2)
 
     def joint_screws(self, qT: torch.Tensor) -> torch.Tensor:
         """The space Jacobian ``(nv, B, 6)`` in ``(w; v)``."""
@@ -339,20 +340,7 @@ class TorchModel:
         one is refused by the caller's input check)."""
         m = self.multi[i]
         k, code = m["q"], m["code"]
-        if code == PLANAR:
-            x, y, half = qT[k:k + 1], qT[k + 1:k + 2], 0.5 * qT[k + 2:k + 3]
-            c, s = torch.cos(half), torch.sin(half)
-            z = torch.zeros_like(c)
-            G = torch.cat([c, z, z, 2 * s, z, c * x + s * y, c * y - s * x, z], 0)
-        else:
-            quat = qT[k + 3:k + 7] if code == FLOATING else qT[k:k + 4]
-            quat = quat / torch.sqrt((quat * quat).sum(0, keepdim=True))
-            qv, q0 = quat[:3], quat[3:4]
-            if code == FLOATING:  # docs/conventions.md: the rigid motion (p, quaternion)
-                p = qT[k:k + 3]
-                G = torch.cat([q0, 2 * qv, -0.5 * (p * qv).sum(0, keepdim=True), q0 * p + cross_c(p, qv)], 0)
-            else:  # ball: a rotation about the motion frame's origin
-                G = torch.cat([q0, 2 * qv, torch.zeros_like(quat)], 0)
+        G = MOTIONS[code](qT[k:k + WIDTHS[code][0]], dim=0)
         return m["W"] @ G
 
 
@@ -366,7 +354,7 @@ class Plan:
     ``nodes[k]`` uses (its nearest moving ancestor-or-self).
     """
 
-    def __init__(self, tm: TorchModel, nodes: tuple):
+    def __init__(self, tm: TorchConstants, nodes: tuple):
         model = tm.model
         kw = dict(dtype=tm.dtype, device=tm.device)
         ikw = dict(dtype=torch.long, device=tm.device)
@@ -466,7 +454,7 @@ class Plan:
             for r, i in multi_rows:
                 hj = tm.multi_joint_h(qT, i)  # (8, B)
                 hp = prev[self.parent_row[i] - prev_start]
-                pieces.append(product_c(hj, hp)[None])
+                pieces.append(product(hj, hp, dim=-2)[None])
             prev = pieces[0] if len(pieces) == 1 else torch.cat(pieces, 0)
             out.append(prev)
         return out[0] if len(out) == 1 else torch.cat(out, 0)
@@ -486,34 +474,3 @@ def _frame_form(P: torch.Tensor) -> torch.Tensor:
 def monomials(H: torch.Tensor) -> torch.Tensor:
     """``(n, 8, B) -> (n, 32, B)``: the products ``H_r ⊗ H`` the forms act on."""
     return (H[:, :4, None, :] * H[:, None, :, :]).flatten(1, 2)
-
-
-def cross_c(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-    x0, x1, x2 = x[..., 0, :], x[..., 1, :], x[..., 2, :]
-    y0, y1, y2 = y[..., 0, :], y[..., 1, :], y[..., 2, :]
-    return torch.stack([x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0], -2)
-
-
-def dot_c(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-    return (x * y).sum(-2, keepdim=True)
-
-
-def product_c(h1: torch.Tensor, h2: torch.Tensor) -> torch.Tensor:
-    """The homogeneous triangle product, ``h1`` applied first (screw.py's ``_product``)."""
-    w1, a1, c1, b1 = h1[..., :1, :], h1[..., 1:4, :], h1[..., 4:5, :], h1[..., 5:8, :]
-    w2, a2, c2, b2 = h2[..., :1, :], h2[..., 1:4, :], h2[..., 4:5, :], h2[..., 5:8, :]
-    w = w1 * w2 - dot_c(a1, a2) / 4
-    a = w2 * a1 + w1 * a2 - 0.5 * cross_c(a1, a2)
-    c = w2 * c1 + w1 * c2 - (dot_c(a1, b2) + dot_c(a2, b1)) / 4
-    b = w2 * b1 + w1 * b2 - 0.5 * (cross_c(a1, b2) + cross_c(b1, a2)) + c2 * a1 + c1 * a2
-    return torch.cat([w, a, c, b], -2)
-
-
-def normalize_c(h: torch.Tensor) -> torch.Tensor:
-    """screw.py's ``_normalize``: scale to ``|H| = 1``, then project onto
-    ``w c + a.b/4 = 0``. Differentiable: ``|H|`` of a displacement is never 0."""
-    n = torch.sqrt(h[..., :1, :] ** 2 + dot_c(h[..., 1:4, :], h[..., 1:4, :]) / 4)
-    h = h / n
-    w, a, c, b = h[..., :1, :], h[..., 1:4, :], h[..., 4:5, :], h[..., 5:8, :]
-    k = w * c + dot_c(a, b) / 4
-    return torch.cat([w, a, c - k * w, b - k * a], -2)
