@@ -106,6 +106,9 @@ KINDS: dict[str, JointKind] = {
         JointKind("revolute", REVOLUTE, 1, 1, True, (0.0,), None),
         JointKind("continuous", REVOLUTE, 1, 1, True, (0.0,), ((-_INF,), (_INF,))),
         JointKind("prismatic", PRISMATIC, 1, 1, True, (0.0,), None),
+        # Turn theta about the axis and slide pitch * theta along it (Eq. 3 with t = p theta):
+        # build_model expands it into a hidden REVOLUTE node and a PRISMATIC follower.
+        JointKind("screw", REVOLUTE, 1, 1, True, (0.0,), None),
         # q = [x y z qx qy qz qw]; v = (linear, angular) in the joint frame (Pinocchio).
         JointKind("floating", FLOATING, 7, 6, False, (0.0,) * 6 + (1.0,),
                   ((-_INF,) * 3 + (-1.0,) * 4, (_INF,) * 3 + (1.0,) * 4),
@@ -167,6 +170,7 @@ class Joint:
     point: np.ndarray | None = None
     ref: float = 0.0
     neutral: tuple | None = None  # q at the file's pose for multi-DoF joints (MJCF free: the body pose)
+    pitch: float = 0.0  # screw joints: translation along the axis per radian (m/rad; docs/sdf.md)
 
     @property
     def is_moving(self) -> bool:
@@ -175,7 +179,7 @@ class Joint:
 
 @dataclass(frozen=True, eq=False)
 class KinematicTree:
-    """Links and joints in file order, one root (``URDFModel`` is this type).
+    """Links and joints in file order, one root (what every reader returns).
 
     ``roles`` maps a link to ``"link"`` (the default), ``"body"``, ``"site"``
     or ``"hidden"`` (a node that is not a frame: see the module docstring).
@@ -307,6 +311,11 @@ class Model:
     mimic: dict
     tree: KinematicTree | None = None
 
+    def __post_init__(self):
+        # The name -> index table of frame_index, built once here: a frozen
+        # Model is never written to after construction.
+        object.__setattr__(self, "_frame_lookup", {name: i for i, name in enumerate(self.frame_names)})
+
     @property
     def n_nodes(self) -> int:
         return len(self.node_names)
@@ -322,12 +331,8 @@ class Model:
             if not -len(self.frame_names) <= frame < len(self.frame_names):
                 raise FrameNotFoundError(str(frame), self.frame_names)
             return int(frame) % len(self.frame_names)
-        lookup = self.__dict__.get("_frame_lookup")
-        if lookup is None:
-            lookup = {name: i for i, name in enumerate(self.frame_names)}
-            object.__setattr__(self, "_frame_lookup", lookup)
         try:
-            return lookup[frame]
+            return self._frame_lookup[frame]
         except (KeyError, TypeError):
             raise FrameNotFoundError(frame, self.frame_names) from None
 
@@ -357,9 +362,22 @@ def build_model(tree: KinematicTree, *, mimic: bool = True, floating_base: bool 
     where = tree.source
     # Depth-first, children in file order.
     order: list[str] = []
+    # A screw joint is two nodes on one q entry: a hidden node that turns, then
+    # the child sliding along the same axis as a follower with multiplier pitch
+    # (the mimic machinery). Turn and slide about one axis commute, so their
+    # product is Eq. 3's finite screw with t = pitch * theta, and the columns
+    # sum to the screw joint's twist (s; r x s + pitch s).
+    screw_turn: dict[str, Joint] = {}
     stack = [tree.root]
     while stack:
         link = stack.pop()
+        up = tree.parent_joint(link) if link != tree.root else None
+        if up is not None and up.type == "screw":
+            hidden = f"{link}/{up.name}"
+            if hidden in tree.links:
+                raise error(f"{where}: joint {up.name!r}: the screw joint's hidden node {hidden!r} is a link name")
+            screw_turn[hidden] = up
+            order.append(hidden)
         order.append(link)
         stack.extend(reversed([j.child for j in tree.child_joints(link)]))
     index = {link: i for i, link in enumerate(order)}
@@ -411,16 +429,23 @@ def build_model(tree: KinematicTree, *, mimic: bool = True, floating_base: bool 
 
     own: dict[str, JointInfo] = {}
     for i, link in enumerate(order[1:], start=1):
-        j = tree.parent_joint(link)
+        j = screw_turn.get(link) or tree.parent_joint(link)
         try:
             kind = KINDS[j.type]
         except KeyError:
             raise error(f"{where}: joint {j.name!r}: unknown joint kind {j.type!r} "
                         f"(expected one of {', '.join(KINDS)})") from None
-        p = index[j.parent]
+        slide = j.type == "screw" and link not in screw_turn  # the screw's child node: its slide
+        p = index[f"{link}/{j.name}"] if slide else index[j.parent]
         parent[i] = p
         joint_name[i] = j.name
-        M_joint = M[p] @ j.origin  # home pose of the child frame
+        M_joint = M[p] @ (np.eye(4) if slide else j.origin)  # home pose of the child frame
+        if slide:
+            kind_code[i], M[i] = PRISMATIC, M_joint
+            xi[i, 3:] = M_joint[:3, :3] @ j.axis
+            q_index[i], v_index[i] = q_index[p], v_index[p]
+            mult[i], offset[i] = j.pitch, -j.pitch * j.ref  # t = pitch * (q - ref)
+            continue
         M[i] = M_joint
         kind_code[i] = kind.code
         point = np.zeros(3) if j.point is None else np.asarray(j.point, float)
@@ -467,7 +492,7 @@ def build_model(tree: KinematicTree, *, mimic: bool = True, floating_base: bool 
             ancestors[i, g] = True
             g = parent[g]
 
-    roles = tuple(tree.role(link) for link in order)
+    roles = tuple("hidden" if link in screw_turn else tree.role(link) for link in order)
     frame_node = np.array([i for i, r in enumerate(roles) if r != "hidden"], dtype=np.int64)
     arrays = dict(parent=parent, kind=kind_code, q_index=q_index, v_index=v_index, mult=mult,
                   offset=offset, xi=xi, M=M, K=K, ancestors=ancestors, frame_node=frame_node,

@@ -49,6 +49,29 @@ def test_frames_skip_hidden_nodes(toy):
         robot.frame_index("a")
 
 
+def test_frame_index_reads_the_model_and_never_writes_it(toy):
+    """frame_index against the position in frame_names; the frozen Model's
+    fields and attributes are the same before and after (no cache filled
+    on first use)."""
+    import dataclasses
+
+    robot, _, _ = toy
+    model = build_model(robot.model.tree)
+    before = dict(vars(model))
+    for i, name in enumerate(model.frame_names):
+        assert model.frame_index(name) == i == model.frame_index(i) == model.frame_index(i - len(model.frame_names))
+    assert vars(model).keys() == before.keys() and all(vars(model)[k] is v for k, v in before.items())
+    with pytest.raises(FrameNotFoundError):
+        model.frame_index("a")
+    with pytest.raises(FrameNotFoundError):
+        model.frame_index(len(model.frame_names))
+    # A copy with other frames looks them up in its own names.
+    renamed = dataclasses.replace(model, frame_names=tuple(f"x_{n}" for n in model.frame_names))
+    assert renamed.frame_index("x_tip") == model.frame_index("tip")
+    with pytest.raises(FrameNotFoundError):
+        renamed.frame_index("tip")
+
+
 def test_widths_limits_and_neutral(toy):
     robot, _, mimic = toy
     names = ["j1", "j2"] + ([] if mimic else ["jm"]) + ["jb", "jf"]

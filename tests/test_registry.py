@@ -87,16 +87,16 @@ def test_corpus_names_and_formats():
     prefixes = {"dm_control": "dmc_", "gymnasium": "gym_", "gymnasium_robotics": "gymr_", "robosuite": "rs_",
                 "robosuite_models": "rsm_"}
     for name in CORPUS:
-        e = robots._entry(name)
+        e = robots.entry(name)
         assert name.startswith(prefixes[e["package"]]) and e["format"] in robots.FORMATS, name
-    assert robots._entry("dmc_cheetah")["format"] == "mjcf" and robots._entry("rs_urdf_panda_arm")["format"] == "urdf"
+    assert robots.entry("dmc_cheetah")["format"] == "mjcf" and robots.entry("rs_urdf_panda_arm")["format"] == "urdf"
     # names() keeps its meaning: the example-robot-data URDFs
     assert not set(CORPUS) & set(robots.names())
 
 
 @pytest.mark.parametrize("name", CORPUS)
 def test_corpus_robot_loads_with_its_reader(name):
-    e = robots._entry(name)
+    e = robots.entry(name)
     if not _installed(e["package"]):
         with pytest.raises(finite_screw.RobotDataNotFoundError, match=r"pip install --no-deps"):
             robots.model_path(name)
@@ -134,7 +134,7 @@ def test_info():
     with pytest.raises(AttributeError):
         i.kind = "legged"  # frozen
     for name in robots.names():
-        assert robots.info(name).kind in robots.KINDS
+        assert robots.info(name).kind in robots.CATEGORIES
 
 
 @needs_erd
@@ -235,3 +235,27 @@ def test_test_urdfs():
     with pytest.raises(NotFoundError, match="planar_2r"):
         robots.test_urdf_path("planar_2")
     assert "planar_2r" not in robots.names()  # the registry is example-robot-data only
+
+
+# --------------------------------------------------------------------------
+# finite_screw.robots is finite_screw.registry under the user-facing name
+# --------------------------------------------------------------------------
+
+
+def test_robots_re_exports_the_registry():
+    from finite_screw import registry
+
+    assert robots.__all__ == registry.__all__
+    for name in registry.__all__ + ["ERD", "FORMATS", "CORPUS_PACKAGES", "corpus_package_dir"]:
+        assert getattr(robots, name) is getattr(registry, name), name
+    # The robot categories are not the joint kinds (finite_screw.model.KINDS).
+    assert "arm" in registry.CATEGORIES and not hasattr(registry, "KINDS")
+
+
+def test_entry_is_a_copy_of_the_row():
+    row = robots.entry("dmc_cheetah")
+    assert (row["format"], row["package"]) == ("mjcf", "dm_control")
+    row["format"] = "urdf"
+    assert robots.entry("dmc_cheetah")["format"] == "mjcf"
+    with pytest.raises(RobotNotFoundError, match="no_such_robot"):
+        robots.entry("no_such_robot")

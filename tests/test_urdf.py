@@ -12,7 +12,8 @@ import pytest
 
 from finite_screw import robots
 from finite_screw.errors import InvalidInputError, JointNotFoundError, NotFoundError, URDFError
-from finite_screw.io.urdf import Joint, Mimic, URDFModel, origin_to_matrix, parse_urdf, rpy_to_matrix
+from finite_screw.io.urdf import Joint, Mimic, origin_to_matrix, parse_urdf, rpy_to_matrix
+from finite_screw.model import KinematicTree
 
 PLANAR_2R = robots.test_urdf_path("planar_2r")
 TREE = robots.test_urdf_path("tree_all_types")
@@ -54,7 +55,7 @@ def joint(name, parent, child, type="revolute", inner=""):
     )
 
 
-def home_poses(model: URDFModel) -> dict[str, np.ndarray]:
+def home_poses(model: KinematicTree) -> dict[str, np.ndarray]:
     """Every link's pose at q = 0, composing origins down the tree."""
     poses = {model.root: np.eye(4)}
     stack = [model.root]
@@ -121,8 +122,18 @@ def test_origin_to_matrix():
 
 @pytest.mark.parametrize("bad", [[1, 2], [0, 0, float("nan")], "abc", [[1, 2, 3]]])
 def test_rpy_rejects_bad_input(bad):
-    with pytest.raises(InvalidInputError):
+    with pytest.raises(InvalidInputError, match="rpy"):
         rpy_to_matrix(bad)
+
+
+def test_urdf_model_is_a_deprecated_name_of_the_tree():
+    import finite_screw.io.urdf as urdf
+
+    assert "URDFModel" not in urdf.__all__
+    with pytest.warns(DeprecationWarning, match="KinematicTree"):
+        assert urdf.URDFModel is KinematicTree
+    with pytest.raises(AttributeError):
+        urdf.no_such_name
 
 
 # --------------------------------------------------------------------------

@@ -81,6 +81,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import MJCFError
+from .. import rotations
 from ..model import Joint, KinematicTree
 from . import _xml
 
@@ -98,56 +99,9 @@ def site_frame_name(tree: KinematicTree, site: str) -> str:
     return site if tree.roles.get(site) == "site" else f"{site}#site"
 
 
-# ---------------------------------------------------------------------- rotations
-
-
-def _rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rodrigues: the rotation by ``angle`` about the unit ``axis``."""
-    x, y, z = axis
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
-
-
-def quat_to_matrix(w: float, x: float, y: float, z: float) -> np.ndarray:
-    """The rotation of a unit quaternion ``w x y z``."""
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """``w x y z`` (w >= 0) of a rotation matrix (Shepperd's method)."""
-    t = np.trace(R)
-    if t > 0:
-        s = 2 * math.sqrt(1 + t)
-        q = [s / 4, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2 * math.sqrt(1 + R[i, i] - R[j, j] - R[k, k])
-        q = [0.0] * 4
-        q[0] = (R[k, j] - R[j, k]) / s
-        q[1 + i] = s / 4
-        q[1 + j] = (R[j, i] + R[i, j]) / s
-        q[1 + k] = (R[k, i] + R[i, k]) / s
-    q = np.array(q)
-    return q if q[0] >= 0 else -q
-
-
-def _z_to(v: np.ndarray) -> np.ndarray:
-    """The minimal rotation taking e_z to the unit vector ``v`` (MuJoCo's zaxis);
-    a half-turn about x when ``v = -e_z``."""
-    c = float(v[2])
-    if c < -1 + 1e-14:
-        return np.diag([1.0, -1.0, -1.0])
-    k = np.cross([0.0, 0.0, 1.0], v)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + K + K @ K / (1 + c)
-
-
 # ---------------------------------------------------------------------- reading files
+# MJCF's orientations (quat, axisangle, euler, xyaxes, zaxis) are read in
+# _Reader.rotation; every conversion is finite_screw.rotations'.
 
 
 @dataclass
@@ -322,18 +276,18 @@ class _Reader:
             n = np.linalg.norm(q)
             if n < _EPS:
                 raise self.error(element, f"quat {text!r} is zero")
-            return quat_to_matrix(*(q / n))
+            return rotations.matrix_from_quaternion(q)
         if key == "axisangle":
             v = self.floats(element, key, 4, text)
             n = np.linalg.norm(v[:3])
             if n < _EPS:
                 raise self.error(element, f"axisangle {text!r} has a zero axis")
-            return _rotation_about(v[:3] / n, self.angle(v[3]))
+            return rotations.rotation_about(v[:3] / n, self.angle(v[3]))
         if key == "euler":
             v = self.floats(element, key, 3, text)
             R = np.eye(3)
             for ch, a in zip(self.settings.eulerseq, v):
-                Ri = _rotation_about(np.eye(3)["xyz".index(ch.lower())], self.angle(a))
+                Ri = rotations.rotation_about(np.eye(3)["xyz".index(ch.lower())], self.angle(a))
                 R = R @ Ri if ch.islower() else Ri @ R
             return R
         if key == "xyaxes":
@@ -353,7 +307,7 @@ class _Reader:
         n = np.linalg.norm(v)
         if n < _EPS:
             raise self.error(element, f"zaxis {text!r} is zero")
-        return _z_to(v / n)
+        return rotations.frame_with_z(v)
 
     def pose(self, element: ET.Element, attrs: dict) -> np.ndarray:
         T = np.eye(4)
@@ -375,7 +329,7 @@ class _Reader:
         T = np.eye(4)
         T[:3, 3] = (v[:3] + v[3:]) / 2
         if n >= _EPS:
-            T[:3, :3] = _z_to(d / n)
+            T[:3, :3] = rotations.frame_with_z(d)
         return T
 
     # ------------------------------------------------------------ replicate
@@ -500,7 +454,7 @@ class _Reader:
         neutral = None
         if jtype == "free":
             T = origin  # the body's world pose (only a world child may be free)
-            w, x, y, z = matrix_to_quat(T[:3, :3])
+            w, x, y, z = rotations.quaternion_from_matrix(T[:3, :3])
             neutral = (*T[:3, 3], x, y, z, w)
             origin = np.eye(4)
             point = np.zeros(3)

@@ -57,17 +57,14 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import InvalidInputError, NotFoundError, URDFError
+from .. import rotations
 from ..model import Joint, KinematicTree, Mimic
 from . import _xml
-
-#: The URDF reader's result type: the model layer's tree (kept under its old name).
-URDFModel = KinematicTree
 
 __all__ = [
     "JOINT_TYPES",
     "Joint",
     "Mimic",
-    "URDFModel",
     "origin_to_matrix",
     "parse_urdf",
     "rpy_to_matrix",
@@ -101,19 +98,11 @@ def rpy_to_matrix(rpy) -> np.ndarray:
     """The (3, 3) rotation of URDF's ``rpy``: fixed-axis roll, pitch, yaw.
 
     Roll turns about x first, then pitch about the fixed y, then yaw about the
-    fixed z, so ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
+    fixed z, so ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``. One rotation of 3
+    finite numbers (InvalidInputError otherwise); the batched form is
+    :func:`finite_screw.rotations.rpy_to_matrix`.
     """
-    roll, pitch, yaw = _vector3(rpy, "rpy")
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
+    return rotations.rpy_to_matrix(*_vector3(rpy, "rpy"))
 
 
 def origin_to_matrix(xyz, rpy) -> np.ndarray:
@@ -433,3 +422,13 @@ def parse_urdf(source: str | bytes | os.PathLike) -> KinematicTree:
     root_link = _check_tree(ctx, links, joints)
     joints = _resolve_mimics(ctx, joints)
     return KinematicTree(name=name, source=label, links=tuple(links), joints=tuple(joints), root=root_link)
+
+
+def __getattr__(name: str):
+    # ``URDFModel``, the reader's old name for its result, is deprecated: every
+    # reader returns a ``finite_screw.model.KinematicTree``.
+    if name == "URDFModel":
+        warnings.warn("finite_screw.io.urdf.URDFModel is deprecated: use finite_screw.model.KinematicTree",
+                      DeprecationWarning, stacklevel=2)
+        return KinematicTree
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -29,7 +29,7 @@ from ...model import KinematicTree
 from ...robot import Robot
 from ...torch_backend import TorchRobot, torch  # raises the ImportError naming [torch]
 from .frame import Frame, Joint, Link
-from .transforms.transform3d import Transform3d, _as_tensor
+from .transforms.transform3d import Transform3d, as_tensor, wrap
 
 __all__ = ["Chain", "SerialChain", "ensure_2d_tensor", "get_batch_size", "get_dict_elem_shape", "get_n_joints"]
 
@@ -76,7 +76,7 @@ def get_batch_size(th) -> int:
 
 def ensure_2d_tensor(th, dtype, device):
     """``(th as (N, n), N)``."""
-    th = th if torch.is_tensor(th) else _as_tensor(th, "th", dtype, device)
+    th = th if torch.is_tensor(th) else as_tensor(th, "th", dtype, device)
     th = th.reshape(1, -1) if th.ndim <= 1 else th
     return th, th.shape[0]
 
@@ -346,13 +346,13 @@ class Chain:
             missing = [n for n in self._parameter_names if n not in th]
             if missing:
                 raise InvalidInputError(f"th: no value for {len(missing)} joints: {', '.join(missing[:10])}")
-            values = [_as_tensor(th[n], f"th[{n!r}]", self.dtype, self.device) for n in self._parameter_names]
+            values = [as_tensor(th[n], f"th[{n!r}]", self.dtype, self.device) for n in self._parameter_names]
             try:
                 values = torch.broadcast_tensors(*values)
             except RuntimeError as exc:
                 raise InvalidInputError(f"th: the dict's values have incompatible shapes ({exc})") from None
             return torch.stack(values, -1)
-        return _as_tensor(th, "th", self.dtype, self.device)
+        return as_tensor(th, "th", self.dtype, self.device)
 
     def _batch(self, th) -> torch.Tensor:
         """``th`` as ``(B, n_joints)``, its shape checked (its values are
@@ -390,7 +390,7 @@ class Chain:
         frames = self._frames(frame_indices)
         poses = _frame_poses(self._torch, self._batch(th), frames)
         names = self.robot.frame_names
-        return {names[f]: Transform3d._wrap(T) for T, f in zip(poses, frames)}
+        return {names[f]: wrap(T) for T, f in zip(poses, frames)}
 
     def forward_kinematics_tensor(self, th, analytical_grad: bool = True) -> torch.Tensor:
         """All frames' transforms ``(num_frames, B, 4, 4)`` in frame-index order
@@ -445,7 +445,7 @@ class SerialChain(Chain):
         ``end_only=False`` the dict of every frame of the chain."""
         if not end_only:
             return super().forward_kinematics(th)
-        return Transform3d._wrap(_frame_poses(self._torch, self._batch(th), (self._end,))[0])
+        return wrap(_frame_poses(self._torch, self._batch(th), (self._end,))[0])
 
     def jacobian(self, th, locations=None, ret_eef_pose: bool = False):
         """``(B, 6, n)``, rows ``(v; w)``: the velocity of the end-effector
@@ -458,7 +458,7 @@ class SerialChain(Chain):
         if locations is not None:
             tool = locations.get_matrix() if isinstance(locations, Transform3d) else None
             if tool is None:
-                offset = _as_tensor(locations, "locations", self.dtype, self.device)
+                offset = as_tensor(locations, "locations", self.dtype, self.device)
                 if offset.ndim not in (1, 2) or offset.shape[-1] != 3:
                     raise InvalidInputError(f"locations: expected shape (3,) or (B, 3), got {tuple(offset.shape)}")
                 if not bool(torch.isfinite(offset).all()):

@@ -21,6 +21,14 @@ error has not improved for ``early_stopping_no_improvement_patience``
 iterations. On the CPU the solve runs in numpy on the compiled Jacobians
 (float64, cast at the end); elsewhere in torch on the chain's device.
 ``line_search`` is not supported (InvalidInputError); ``debug`` is ignored.
+
+Beyond pytorch-kinematics (which refuses trees and several end frames,
+issue #23): ``PseudoInverseIK(chain, frames=[...], ...)`` takes a tree
+``Chain`` (or a serial one) and ``K`` frame names; ``solve`` then takes
+``(M, K, 4, 4)`` poses or ``(M, K, 3)`` positions (a tensor, or a
+``Transform3d`` of ``M * K`` matrices, frame-major within a target), and
+``fixed=[joint names]`` holds joints at their retry values
+(:func:`finite_screw.ik.solve_ik` for the step on several frames).
 """
 
 from __future__ import annotations
@@ -28,7 +36,7 @@ from __future__ import annotations
 from ... import ik as _ik
 from ...errors import InvalidInputError
 from ...torch_backend import torch
-from .chain import SerialChain
+from .chain import Chain, SerialChain
 from .transforms.transform3d import Transform3d
 
 __all__ = ["BacktrackingLineSearch", "IKSolution", "InverseKinematics", "LineSearch", "PseudoInverseIK",
@@ -100,9 +108,16 @@ class InverseKinematics:
                  lm_damping: float = 0.1, position_weight: float = 1.0, orientation_weight: float = 1.0,
                  debug=False, early_stopping_any_converged=False, early_stopping_no_improvement="any",
                  early_stopping_no_improvement_patience=2, enforce_joint_limits: bool = True,
-                 num_limit_refinement_iterations: int = 10, clamp_to_limits: bool = False):
-        if not isinstance(serial_chain, SerialChain):
-            raise InvalidInputError(f"serial_chain: expected a SerialChain, got {type(serial_chain).__name__}")
+                 num_limit_refinement_iterations: int = 10, clamp_to_limits: bool = False, frames=None,
+                 fixed=None):
+        if not isinstance(serial_chain, Chain) or (frames is None and not isinstance(serial_chain, SerialChain)):
+            hint = "; frames: a tree chain needs the frames to solve for" if isinstance(serial_chain, Chain) else ""
+            raise InvalidInputError(f"serial_chain: expected a SerialChain, or a Chain with frames=[...], "
+                                    f"got {type(serial_chain).__name__}{hint}")
+        if frames is not None and (isinstance(frames, str) or not len(frames)):
+            raise InvalidInputError(f"frames: expected a non-empty sequence of frame names, got {frames!r}")
+        self.frames = None if frames is None else list(frames)
+        self.fixed = fixed
         if line_search is not None:
             raise InvalidInputError("line_search: not supported by the drop-in (fixed lr steps)")
         self.chain = serial_chain
@@ -176,18 +191,59 @@ class PseudoInverseIK(InverseKinematics):
         raise InvalidInputError(f"target_poses: {M} targets do not match retry_configs of shape "
                                 f"{tuple(q.shape)} (expected ({R}, {dof}) or ({M}, {R}, {dof}))")
 
+    def _solve_frames(self, target_poses, options) -> IKSolution:
+        """``K`` frames: ``(M, K, 4, 4)`` / ``(M, K, 3)`` targets (module docstring)."""
+        K = len(self.frames)
+        m = target_poses.get_matrix() if isinstance(target_poses, Transform3d) else target_poses
+        if not torch.is_tensor(m):
+            raise InvalidInputError(f"target_poses: expected a Transform3d or a tensor, got {type(m).__name__}")
+        if isinstance(target_poses, Transform3d) or (m.ndim == 3 and m.shape[1:] == (4, 4)):
+            if m.shape[0] % K:
+                raise InvalidInputError(f"target_poses: {m.shape[0]} matrices are not a multiple of {K} frames")
+            m = m.reshape(-1, K, 4, 4)
+        x = m.detach().to("cpu", torch.float64).numpy()
+        T, _ = _ik.check_frame_targets(x, K, False, "target_poses")
+        M = len(T)
+        q0 = self._initial_configs(M)
+        chain = self.chain
+        if torch.device(self.device).type == "cpu":
+            result = _ik.solve_ik(chain.robot, self.frames, T, q_init=q0.detach().to(torch.float64).numpy(),
+                                  fixed=self.fixed, **options)
+        else:
+            result = _ik.solve_ik_torch(chain._torch, self.frames, torch.as_tensor(T), q_init=q0, fixed=self.fixed,
+                                        **options)
+        sol = IKSolution(self.dof, M, self.num_retries, self.pos_tolerance, self.rot_tolerance,
+                         device=self.device, dtype=self.dtype)
+        return sol._fill(result)
+
     def solve(self, target_poses: Transform3d) -> IKSolution:
-        """Solve for every target pose ``(M, 4, 4)`` (a ``Transform3d``, or a tensor)."""
+        """Solve for every target pose ``(M, 4, 4)`` (a ``Transform3d``, or a
+        tensor); with ``frames``, ``(M, K, 4, 4)`` or ``(M, K, 3)`` targets."""
+        if self.frames is not None:
+            return self._solve_frames(target_poses, self._options())
         m = target_poses.get_matrix() if isinstance(target_poses, Transform3d) else target_poses
         if not torch.is_tensor(m):
             raise InvalidInputError(f"target_poses: expected a Transform3d, got {type(target_poses).__name__}")
         m = m.reshape(-1, 4, 4) if m.shape[-2:] == (4, 4) else m
         if m.ndim != 3 or m.shape[1:] != (4, 4):
             raise InvalidInputError(f"target_poses: expected (M, 4, 4) matrices, got {tuple(m.shape)}")
-        T = _ik._targets(m.detach().to("cpu", torch.float64).numpy(), "target_poses")
+        T = _ik.check_targets(m.detach().to("cpu", torch.float64).numpy(), "target_poses")
         M = len(T)
         q0 = self._initial_configs(M)
-        options = dict(
+        options = self._options()
+        chain = self.chain
+        if torch.device(self.device).type == "cpu":
+            result = _ik.solve_ik(chain.robot, chain._end, T, q_init=q0.detach().to(torch.float64).numpy(),
+                                  fixed=self.fixed, **options)
+        else:
+            result = _ik.solve_ik_torch(chain._torch, chain._end, torch.as_tensor(T), q_init=q0, fixed=self.fixed,
+                                        **options)
+        sol = IKSolution(self.dof, M, self.num_retries, self.pos_tolerance, self.rot_tolerance,
+                         device=self.device, dtype=self.dtype)
+        return sol._fill(result)
+
+    def _options(self) -> dict:
+        return dict(
             max_iterations=int(self.max_iterations), pos_tolerance=float(self.pos_tolerance),
             rot_tolerance=float(self.rot_tolerance), damping=float(self.regularlization),
             lm_damping=float(self.lm_damping), lr=float(self.lr), position_weight=float(self.position_weight),
@@ -196,15 +252,6 @@ class PseudoInverseIK(InverseKinematics):
             patience=(None if self.early_stopping_no_improvement is None
                       else int(self.early_stopping_no_improvement_patience)),
             respect_limits=bool(self.enforce_joint_limits or self.clamp_to_limits))
-        chain = self.chain
-        if torch.device(self.device).type == "cpu":
-            result = _ik.solve_ik(chain.robot, chain._end, T, q_init=q0.detach().to(torch.float64).numpy(),
-                                  **options)
-        else:
-            result = _ik.solve_ik_torch(chain._torch, chain._end, torch.as_tensor(T), q_init=q0, **options)
-        sol = IKSolution(self.dof, M, self.num_retries, self.pos_tolerance, self.rot_tolerance,
-                         device=self.device, dtype=self.dtype)
-        return sol._fill(result)
 
 
 #: pytorch-kinematics' SVD variant solves the same step; here it is the same solver.
@@ -223,7 +270,7 @@ def delta_pose(m: torch.Tensor, target_pos, target_wxyz, out=None):
     N, M = m.shape[:2]
     pos = (target_pos.unsqueeze(1) - m[:, :, :3, 3]).reshape(-1, 3, 1)
     R_t = quaternion_to_matrix(target_wxyz).unsqueeze(1).expand(N, M, 3, 3)
-    rot = _ik._rotvec_torch(R_t @ m[:, :, :3, :3].transpose(-1, -2)).reshape(-1, 3, 1)
+    rot = _ik.rotation_vector_torch(R_t @ m[:, :, :3, :3].transpose(-1, -2)).reshape(-1, 3, 1)
     dx = torch.cat([pos, rot], 1)
     if out is not None:
         out.copy_(dx)

@@ -21,6 +21,7 @@ from __future__ import annotations
 import torch
 
 from ....errors import InvalidInputError
+from ....rotations import quaternion_from_matrix_torch
 
 __all__ = [
     "axis_and_angle_to_matrix_33",
@@ -94,22 +95,7 @@ def matrix_to_quaternion(matrix: torch.Tensor) -> torch.Tensor:
     the four candidates (one per largest of ``|w|, |x|, |y|, |z|``) the
     best-conditioned one. The sign is that candidate's (pytorch-kinematics
     does the same; ``standardize_quaternion`` makes ``w >= 0``)."""
-    m = _check_last(matrix, (3, 3), "matrix")
-    m00, m01, m02, m10, m11, m12, m20, m21, m22 = m.reshape(m.shape[:-2] + (9,)).unbind(-1)
-    # 4 q_i^2 for (w, x, y, z), clamped at 0 against rounding.
-    four_sq = torch.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22,
-                           1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1)
-    # Row i: 4 q_i * (w, x, y, z); divided by 4 q_i it is the quaternion.
-    rows = torch.stack([
-        torch.stack([four_sq[..., 0], m21 - m12, m02 - m20, m10 - m01], -1),
-        torch.stack([m21 - m12, four_sq[..., 1], m10 + m01, m02 + m20], -1),
-        torch.stack([m02 - m20, m10 + m01, four_sq[..., 2], m12 + m21], -1),
-        torch.stack([m10 - m01, m20 + m02, m21 + m12, four_sq[..., 3]], -1),
-    ], -2)
-    best = four_sq.argmax(-1, keepdim=True)  # the largest |q_i|: division by >= 1/2
-    row = rows.gather(-2, best[..., None].expand(best.shape[:-1] + (1, 4))).squeeze(-2)
-    denom = 2.0 * torch.sqrt(four_sq.gather(-1, best).clamp_min(0.25))
-    return row / denom
+    return quaternion_from_matrix_torch(_check_last(matrix, (3, 3), "matrix"))
 
 
 def _axis_angle_rotation(axis: str, angle: torch.Tensor) -> torch.Tensor:

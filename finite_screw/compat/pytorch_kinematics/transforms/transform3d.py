@@ -35,7 +35,11 @@ __all__ = ["Rotate", "RotateAxisAngle", "Scale", "Transform3d", "Translate"]
 DEFAULT_EULER_CONVENTION = "XYZ"
 
 
-def _as_tensor(x, name: str, dtype, device) -> torch.Tensor:
+def as_tensor(x, name: str, dtype, device) -> torch.Tensor:
+    """``x`` (a tensor, an array or nested numbers) as a real tensor of ``dtype``
+    on ``device``; InvalidInputError naming ``name`` otherwise. The drop-in's
+    one input conversion (the chain's joint values use it too); not
+    pytorch-kinematics API."""
     if torch.is_tensor(x):
         if not (x.dtype.is_floating_point or x.dtype in (torch.int32, torch.int64)):
             raise InvalidInputError(f"{name}: expected a real tensor, got dtype {x.dtype}")
@@ -78,7 +82,7 @@ class Transform3d:
             M = torch.eye(4, dtype=dtype, device=device).expand(int(default_batch_size), 4, 4).clone()
         else:
             if not torch.is_tensor(matrix):
-                matrix = _as_tensor(matrix, "matrix", dtype, device)
+                matrix = as_tensor(matrix, "matrix", dtype, device)
             if matrix.ndim not in (2, 3) or matrix.shape[-2:] != (4, 4):
                 raise InvalidInputError(f"matrix: expected shape (4, 4) or (N, 4, 4), got {tuple(matrix.shape)}")
             M = matrix.reshape(-1, 4, 4)
@@ -86,10 +90,10 @@ class Transform3d:
         if rot is not None or pos is not None:
             parts = []
             if rot is not None:
-                R = _rotation_matrix(_as_tensor(rot, "rot", dtype, device), "rot").reshape(-1, 3, 3)
+                R = _rotation_matrix(as_tensor(rot, "rot", dtype, device), "rot").reshape(-1, 3, 3)
                 parts.append(("rot", R))
             if pos is not None:
-                p = _as_tensor(pos, "pos", dtype, device)
+                p = as_tensor(pos, "pos", dtype, device)
                 if p.ndim not in (1, 2) or p.shape[-1] != 3:
                     raise InvalidInputError(f"pos: expected shape (3,) or (N, 3), got {tuple(p.shape)}")
                 parts.append(("pos", p.reshape(-1, 3)))
@@ -109,13 +113,6 @@ class Transform3d:
         self.device = M.device
         self.dtype = M.dtype
 
-    @classmethod
-    def _wrap(cls, matrix: torch.Tensor) -> "Transform3d":
-        """A Transform3d over ``matrix (N, 4, 4)`` as it is (no check, no copy)."""
-        t = Transform3d.__new__(Transform3d)
-        t._matrix, t.device, t.dtype = matrix, matrix.device, matrix.dtype
-        return t
-
     def get_matrix(self) -> torch.Tensor:
         """The ``(N, 4, 4)`` matrices."""
         return self._matrix
@@ -124,7 +121,7 @@ class Transform3d:
         return self._matrix.shape[0]
 
     def __getitem__(self, item) -> "Transform3d":
-        return Transform3d._wrap(self._matrix[item].reshape(-1, 4, 4))
+        return wrap(self._matrix[item].reshape(-1, 4, 4))
 
     def __repr__(self) -> str:
         m = self._matrix
@@ -137,7 +134,7 @@ class Transform3d:
             if not isinstance(other, Transform3d):
                 raise InvalidInputError(f"others: expected Transform3d, got {type(other).__name__}")
             M = _broadcast_bmm(M, other.get_matrix())
-        return Transform3d._wrap(M)
+        return wrap(M)
 
     def _get_matrix_inverse(self) -> torch.Tensor:
         """The affine inverse ``[A^-1 | -A^-1 t]``: any invertible linear part
@@ -150,15 +147,15 @@ class Transform3d:
 
     def inverse(self, invert_composed: bool = False) -> "Transform3d":
         """The inverse transforms (``invert_composed``: ignored, as in pytorch-kinematics)."""
-        return Transform3d._wrap(self._get_matrix_inverse())
+        return wrap(self._get_matrix_inverse())
 
     def stack(self, *others: "Transform3d") -> "Transform3d":
         """``self`` and ``others`` concatenated along the batch."""
-        return Transform3d._wrap(torch.cat([self._matrix] + [o.get_matrix().to(self.dtype) for o in others], 0))
+        return wrap(torch.cat([self._matrix] + [o.get_matrix().to(self.dtype) for o in others], 0))
 
     def _points(self, points, name: str) -> torch.Tensor:
         if not torch.is_tensor(points):
-            points = _as_tensor(points, name, self.dtype, self.device)
+            points = as_tensor(points, name, self.dtype, self.device)
         if points.dim() not in (2, 3) or points.shape[-1] != 3:
             raise InvalidInputError(f"{name}: expected shape (P, 3) or (N, P, 3), got {tuple(points.shape)}")
         return points
@@ -222,20 +219,29 @@ class Transform3d:
         return self.compose(RotateAxisAngle(*args, device=self.device, **_dtype(kwargs, self.dtype)))
 
     def clone(self) -> "Transform3d":
-        return Transform3d._wrap(self._matrix.clone())
+        return wrap(self._matrix.clone())
 
     def to(self, device=None, copy: bool = False, dtype=None) -> "Transform3d":
         """As ``torch.Tensor.to``: ``self`` when nothing changes and not ``copy``."""
         device = self.device if device is None else torch.device(device)
         if not copy and (dtype is None or dtype == self.dtype) and device == self.device:
             return self
-        return Transform3d._wrap(self._matrix.to(device=device, dtype=dtype or self.dtype, copy=copy))
+        return wrap(self._matrix.to(device=device, dtype=dtype or self.dtype, copy=copy))
 
     def cpu(self) -> "Transform3d":
         return self.to(torch.device("cpu"))
 
     def cuda(self) -> "Transform3d":
         return self.to(torch.device("cuda"))
+
+
+def wrap(matrix: torch.Tensor) -> Transform3d:
+    """A Transform3d over ``matrix (N, 4, 4)`` as it is: no check, no copy.
+    How the drop-in hands out the poses it computed; not pytorch-kinematics
+    API (whose constructor checks and copies)."""
+    t = Transform3d.__new__(Transform3d)
+    t._matrix, t.device, t.dtype = matrix, matrix.device, matrix.dtype
+    return t
 
 
 def _dtype(kwargs: dict, dtype) -> dict:
@@ -246,7 +252,7 @@ def _dtype(kwargs: dict, dtype) -> dict:
 
 
 def _coord(c, dtype, device, name) -> torch.Tensor:
-    c = _as_tensor(c, name, dtype, device)
+    c = as_tensor(c, name, dtype, device)
     if c.dim() == 0:
         c = c.view(1)
     if c.dim() != 1:
@@ -303,7 +309,7 @@ class Rotate(Transform3d):
     ``orthogonal_tol`` from a rotation warns (as pytorch-kinematics)."""
 
     def __init__(self, R, dtype=torch.float32, device="cpu", orthogonal_tol: float = 1e-5):
-        R = _as_tensor(R, "R", dtype, device)
+        R = as_tensor(R, "R", dtype, device)
         is_matrix = R.ndim in (2, 3) and R.shape[-2:] == (3, 3)
         R = _rotation_matrix(R, "R").reshape(-1, 3, 3)
         if is_matrix and not torch.compiler.is_compiling():
