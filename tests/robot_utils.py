@@ -292,7 +292,7 @@ class PinReference:
         self.coupling = coupling if mimic and self.tree.followers() else None
         self.adapter = PinocchioAdapter(text, mimic=mimic, joint_names=list(robot.joint_names),
                                         floating_base=floating_base, coupling=coupling)
-        self.pin, self.model, self.data = self.adapter._pin, self.adapter.model, self.adapter.data
+        self.pin, self.model, self.data = self.adapter.pin, self.adapter.model, self.adapter.data
         # Every Pinocchio velocity is accounted for (no column silently dropped).
         assert self.adapter.nv == robot.nv and self.model.nv == robot.nv + (
             len(self.tree.followers()) if self.coupling == "manual" else 0)

@@ -57,7 +57,7 @@ def core(tmp_path_factory):
     src = root / "src"
     src.mkdir()
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc")
-    for name in ("pyproject.toml", "setup.py", "README.md"):
+    for name in ("pyproject.toml", "setup.py", "README.md", "LICENSE"):  # LICENSE: pyproject's license-files
         shutil.copy(REPO / name, src / name)
     for name in ("finite_screw", "robots", "validation"):
         shutil.copytree(REPO / name, src / name, ignore=ignore)

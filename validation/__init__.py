@@ -7,13 +7,29 @@ pytorch-kinematics, and any library behind the public adapter protocol.
 ...                                    peers=("pinocchio", "mujoco", "drake", "my_fk:MyFK"))
 >>> validation.write_report(result, "results")  # agreement.{md,csv,json,png}
 
-Modules: ``adapters`` (the protocol in ``adapters.base``, one module per
-system, the registry of names / entry points / ``module:Class``),
-``sampling`` (seeded configurations with their regime), ``compare`` (metrics,
-tolerance classes, outlier votes, fault checks), ``harness`` (the run and its
-quantity table), ``sweep`` (serial, worker processes, Dask), ``report`` (the
-files), ``bench_peers`` (the "peers" bench suite). The peers are imported only
-when used: ``pip install 'finite-screw[validation]'``.
+Modules:
+
+- ``adapters``: the protocol (``adapters.base``), the registry of names / entry
+  points / ``module:Class``, and one module per system; every call into a peer
+  library (Pinocchio, MuJoCo, Drake, pytorch-kinematics) is there: the
+  benchmarks' native loops, second order, MJCF/SDF loading, corpus poses;
+- ``sampling`` (seeded configurations with their regime), ``compare``
+  (metrics, tolerance classes, outlier votes, fault checks), ``harness`` (the
+  run and its quantity table), ``sweep`` (serial, worker processes, Dask),
+  ``report`` (agreement.{md,csv,json,png}), ``pytest_plugin`` (a fixture for
+  users' URDFs);
+- sweeps beside ``make validate``'s main run: ``corpus`` (the MJCF/URDF/SDF
+  files of pip packages against MuJoCo, Pinocchio and Drake; its files in
+  ``corpus_files``, its report in ``corpus_report``), ``second_order``
+  (J-dot, accelerations, Hessians against Pinocchio, MuJoCo, Drake),
+  ``core_residuals`` (the group laws over random screws, against
+  ``references``), ``float32_error`` (the torch backend's float32 error);
+- the ``finite-screw bench`` suites: ``bench`` (core), ``bench_peers``
+  (peers), ``bench_second_order`` (second-order), ``bench_ik`` (ik);
+- ``summarize`` (results/README.md) and ``plots`` (the figures), ``_io``
+  (atomic writes).
+
+The peers are imported only when used: ``pip install 'finite-screw[validation]'``.
 """
 
 from .harness import Result, assert_agrees, resolve_robots, run_validation

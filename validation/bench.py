@@ -1,7 +1,7 @@
 """The core benchmark: finite-screw's FK and Jacobians against Pinocchio and
 pytorch-kinematics, and each kernel complication against its plain variant.
 
-    finite-screw bench --suites core [--robots panda] [--batch 1,2,8,32,128,1000]
+    finite-screw bench --suites core [--robots panda,talos_reduced,allegro_right] [--batch 1,2,8,32,128,1000]
                        [--quantities fk,jacobian] [--core-repeats 20] [--out results]
     python -m finite_screw.validation.bench ...           (the same options)
 
@@ -49,11 +49,18 @@ robots load with ``mimic=False`` so that all systems evaluate the same joints):
    times the frame-major FK layout (the torch path's) against the
    batch-major one, both followed by a torch ``.sum()`` per frame.
 
+Robots (:data:`DEFAULT_ROBOTS`): an arm (panda), a floating-base humanoid
+(talos_reduced: ours ``floating_base=True`` against Pinocchio's free-flyer;
+its torch rows on the fixed-base URDF, which pytorch-kinematics reads) and a
+branched hand (allegro_right). The targets hold on each.
+
 Only public names are used: ``Robot``, ``Robot.evaluator``,
-``NumbaEvaluator``'s variants, the drop-in's and pytorch-kinematics' APIs, and
-the harness's Pinocchio adapter. The machine (CPU model, cores, thread
-settings, load average before and after), every version, the date and the
-seed are recorded.
+``NumbaEvaluator``'s variants and the drop-in's API. Every call into
+Pinocchio and pytorch-kinematics is an adapter's (``validation/adapters/``):
+``PinocchioAdapter.native_configurations`` / ``fk_loop`` / ``jacobian_loop``
+and ``PytorchKinematicsAdapter.chain`` / ``serial_chain``. The machine (CPU
+model, cores, thread settings, load average before and after), every
+version, the date and the seed are recorded.
 """
 
 from __future__ import annotations
@@ -72,9 +79,15 @@ import numpy as np
 
 from ._io import write_text_atomic
 
-__all__ = ["DEFAULT_ROBOTS", "SMALL_BATCHES", "QUANTITIES", "EARNS", "run", "main"]
+__all__ = ["DEFAULT_ROBOTS", "FLOATING_KINDS", "SMALL_BATCHES", "QUANTITIES", "EARNS", "floating_base_of", "run",
+           "main"]
 
-DEFAULT_ROBOTS = ("panda",)
+#: The core suite's robots: an arm, a floating-base humanoid (example-robot-data's
+#: talos, ``talos_reduced``) and a branched hand (its ``allegro_right_hand``).
+DEFAULT_ROBOTS = ("panda", "talos_reduced", "allegro_right")
+#: Registry kinds (``finite_screw.robots``) timed with a floating base: ours
+#: ``floating_base=True`` against Pinocchio's free-flyer, a legged robot's use.
+FLOATING_KINDS = ("humanoid", "quadruped")
 #: The small-batch sweep; each also runs against Pinocchio's loop.
 SMALL_BATCHES = (1, 2, 8, 32, 128, 1000)
 LARGE = 10_000
@@ -142,51 +155,20 @@ def pair(a, n_a: int, b, n_b: int, repeats: int = MIN_REPEATS) -> dict:
 
 def _end_effector(name: str, robot) -> str:
     try:
-        from finite_screw import robots
+        from finite_screw import registry
 
-        ee = robots.info(name).end_effector
+        ee = registry.info(name).end_effector
     except Exception:  # no registry entry, or no registry
         ee = None
     return ee if ee is not None else robot.frame_names[-1]
 
 
-class _Pinocchio:
-    """Pinocchio's loops over configurations (the harness's adapter builds the model)."""
+def _pinocchio(path, robot, floating_base: bool):
+    """The harness's Pinocchio adapter of ``path`` in ``robot``'s joint order (with its
+    free-flyer where ``robot`` has a floating base): its loops are the peer's rows."""
+    from .adapters import PinocchioAdapter
 
-    def __init__(self, path, robot, ee):
-        import pinocchio as pin
-
-        from .adapters import PinocchioAdapter
-
-        ad = PinocchioAdapter(path, mimic=False, joint_names=list(robot.joint_names))
-        self.model, self.data, self.fid = ad.model, ad.data, ad.frame_id(ee)
-        self.pin_q = ad.pin_q
-        self.fFK, self.cFJ = pin.framesForwardKinematics, pin.computeFrameJacobian
-        self.lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-    def rows(self, Q):
-        return [np.ascontiguousarray(q) for q in self.pin_q(Q)]
-
-    def fk_loop(self, rows, read_pose: bool):
-        model, data, fFK, oMf, fid = self.model, self.data, self.fFK, self.data.oMf, self.fid
-        if read_pose:
-            def call():
-                for q in rows:
-                    fFK(model, data, q)
-                    oMf[fid].homogeneous
-        else:
-            def call():
-                for q in rows:
-                    fFK(model, data, q)
-        return call
-
-    def jacobian_loop(self, rows):
-        model, data, cFJ, fid, lwa = self.model, self.data, self.cFJ, self.fid, self.lwa
-
-        def call():
-            for q in rows:
-                cFJ(model, data, q, fid, lwa)
-        return call
+    return PinocchioAdapter(path, mimic=False, joint_names=list(robot.joint_names), floating_base=floating_base)
 
 
 def _row(section, robot, quantity, batch, a, b, p, *, need=None, at_most=False, note=""):
@@ -208,13 +190,13 @@ def _small_batches(name, robot, Q, ee, pin, batches, quantities, repeats, progre
             one = B == "(nq,)"
             n = 1 if one else B
             Qb = np.ascontiguousarray(Q[0] if one else Q[:n])
-            prow = pin.rows(Q[:n])
+            prow = pin.native_configurations(Q[:n])
             if quantity == "fk":
                 ours = lambda Qb=Qb: robot.forward_kinematics(Qb)  # noqa: E731
-                peer, peer_name = pin.fk_loop(prow, read_pose=True), "pinocchio framesForwardKinematics + 1 pose"
+                peer, peer_name = pin.fk_loop(prow, read_pose_of=ee), "pinocchio framesForwardKinematics + 1 pose"
             else:
                 ours = lambda Qb=Qb: robot.jacobian(Qb, ee, REFERENCE)  # noqa: E731
-                peer, peer_name = pin.jacobian_loop(prow), "pinocchio computeFrameJacobian"
+                peer, peer_name = pin.jacobian_loop(prow, ee, REFERENCE), "pinocchio computeFrameJacobian"
             p = pair(ours, n, peer, n, repeats)
             shape = "(nq,)" if one else f"({B}, nq)"
             rows.append(_row("small batches", name, quantity, shape, "finite-screw", peer_name, p, need=1.0))
@@ -227,12 +209,12 @@ def _large_batch(name, robot, Q, ee, pin, quantities, repeats, progress):
     """Section 2: batch 1e4 against Pinocchio's loops and the write floor."""
     rows = []
     QL = np.ascontiguousarray(Q[:LARGE])
-    prow = pin.rows(Q[:LOOP_CAP]) if pin is not None else None
+    prow = pin.native_configurations(Q[:LOOP_CAP]) if pin is not None else None
     F = len(robot.frame_names)
     if "fk" in quantities:
         ours = lambda: robot.forward_kinematics(QL, backend="numba")  # noqa: E731
         if pin is not None:
-            p = pair(ours, LARGE, pin.fk_loop(prow, read_pose=False), LOOP_CAP, repeats)
+            p = pair(ours, LARGE, pin.fk_loop(prow), LOOP_CAP, repeats)
             rows.append(_row("batch 1e4", name, "fk", LARGE, "finite-screw", "pinocchio framesForwardKinematics",
                              p, need=3.0, note=f"Pinocchio's loop timed on {LOOP_CAP} configurations"))
             progress(f"  {name} fk B={LARGE} vs fFK loop: {p['ratio']:.2f}x")
@@ -244,7 +226,7 @@ def _large_batch(name, robot, Q, ee, pin, quantities, repeats, progress):
         progress(f"  {name} fk B={LARGE} / write floor: {p['ratio']:.2f}")
     if "jacobian" in quantities and pin is not None:
         ours = lambda: robot.jacobian(QL, ee, REFERENCE, backend="numba")  # noqa: E731
-        p = pair(ours, LARGE, pin.jacobian_loop(prow), LOOP_CAP, repeats)
+        p = pair(ours, LARGE, pin.jacobian_loop(prow, ee, REFERENCE), LOOP_CAP, repeats)
         rows.append(_row("batch 1e4", name, "jacobian", LARGE, "finite-screw", "pinocchio computeFrameJacobian",
                          p, need=3.0, note=f"Pinocchio's loop timed on {LOOP_CAP} configurations"))
         progress(f"  {name} jacobian B={LARGE} vs cFJ loop: {p['ratio']:.2f}x")
@@ -268,8 +250,8 @@ COMPLICATIONS = (
     ("streaming stores", {}, {"stream": False}, "fk", LARGE, False),
     ("streaming stores", {}, {"stream": False}, "fk", 100_000, True),
     ("streaming stores (frame-major out=, the torch path's)", {}, {"stream": False}, "fk", 100_000, "frame-major"),
-    ("no streaming into fresh pages (FRESH_PAGES_BYTES)", {}, {"stream": "always"}, "fk", 100_000, False),
-    ("a large batch on two threads (_fk_split, SPLIT_MIN_BYTES)", {}, {"threads": False}, "fk", LARGE, False),
+    ("no streaming into fresh pages (settings.fresh_pages_bytes)", {}, {"stream": "always"}, "fk", 100_000, False),
+    ("a large batch on several threads (settings.threads, SPLIT_MIN_BYTES)", {}, {"threads": False}, "fk", LARGE, False),
     ("C call path (_fastcall)", {}, {"fastcall": False}, "fk", "(nq,)", False),
     ("C call path (_fastcall)", {}, {"fastcall": False}, "jacobian", "(nq,)", False),
     ("C call path (_fastcall)", {}, {"fastcall": False}, "jacobian", 2, False),
@@ -380,7 +362,6 @@ def _torch_rows(name, path, robot, Q, ee, repeats, progress, notes):
         import torch
 
         import finite_screw.compat.pytorch_kinematics as ours_pk
-        import pytorch_kinematics as pk
 
         from .adapters import PytorchKinematicsAdapter
 
@@ -392,7 +373,7 @@ def _torch_rows(name, path, robot, Q, ee, repeats, progress, notes):
     chains = {"finite-screw drop-in": ours_pk.build_chain_from_urdf(Path(path).read_bytes()).to(dtype=f64),
               "pytorch-kinematics": ad.chain}
     serial = {"finite-screw drop-in": ours_pk.SerialChain(chains["finite-screw drop-in"], ee, dtype=f64),
-              "pytorch-kinematics": pk.SerialChain(ad.chain, ee, root_frame_name=ad.root, dtype=f64)}
+              "pytorch-kinematics": ad.serial_chain(ee)}
     column = {n: i for i, n in enumerate(robot.joint_names)}
     QB = Q[:TORCH_BATCH]
 
@@ -488,6 +469,16 @@ def _loss_alone(torch, chain, th):
 # The run
 
 
+def floating_base_of(name: str) -> bool:
+    """Whether the core suite times ``name`` with a floating base (:data:`FLOATING_KINDS`)."""
+    from finite_screw import registry
+
+    try:
+        return registry.info(name).kind in FLOATING_KINDS
+    except Exception:  # no registry entry: as the file says
+        return False
+
+
 def _configurations(robot, n: int, seed: int) -> np.ndarray:
     from .sampling import sample
 
@@ -499,7 +490,7 @@ def run(robots=DEFAULT_ROBOTS, batches=SMALL_BATCHES, quantities=QUANTITIES, rep
     """Every section on every robot; returns the ``benchmark.json`` content.
     ``torch_threads``: torch's thread count for the torch section (default: torch's own)."""
     from finite_screw import Robot
-    from finite_screw import robots as registry
+    from finite_screw import registry
     from finite_screw.settings import numba_available
 
     started = time.perf_counter()
@@ -509,9 +500,15 @@ def run(robots=DEFAULT_ROBOTS, batches=SMALL_BATCHES, quantities=QUANTITIES, rep
         notes.append("numba is not installed: the compiled evaluator's rows are not run")
     for name in robots:
         path = registry.urdf_path(name)
-        robot = Robot.from_urdf(str(path), mimic=False)
+        floating = floating_base_of(name)
+        robot = Robot.from_urdf(str(path), mimic=False, floating_base=floating)
+        if floating:
+            notes.append(f"{name}: floating base (ours floating_base=True, Pinocchio's JointModelFreeFlyer); "
+                         "the torch rows use the fixed-base URDF (pytorch-kinematics has no floating joint)")
         Q = _configurations(robot, LARGE, seed)
         ee = _end_effector(name, robot)
+        notes.append(f"{name}: {robot.nq} q, {robot.nv} v, {len(robot.frame_names)} frames; Jacobian rows "
+                     f"of frame {ee!r}")
         t0 = time.perf_counter()
         robot.evaluator("auto")  # compiles (cold numba cache) or loads the kernels
         robot.forward_kinematics(Q[:LANES_WARM]), robot.jacobian(Q[:LANES_WARM], ee)
@@ -520,7 +517,7 @@ def run(robots=DEFAULT_ROBOTS, batches=SMALL_BATCHES, quantities=QUANTITIES, rep
         if getattr(robot.evaluator("auto"), "fastcall", None) is False:
             notes.append(f"{name}: the C extension is not built: small calls go through numba's dispatcher")
         try:
-            pin = _Pinocchio(path, robot, ee)
+            pin = _pinocchio(path, robot, floating)
         except Exception as exc:
             pin = None
             notes.append(f"{name}: pinocchio unavailable: {type(exc).__name__}: {exc}")
@@ -528,7 +525,12 @@ def run(robots=DEFAULT_ROBOTS, batches=SMALL_BATCHES, quantities=QUANTITIES, rep
             rows += _small_batches(name, robot, Q, ee, pin, batches, quantities, repeats, progress)
         if numba_available():
             rows += _large_batch(name, robot, Q, ee, pin, quantities, repeats, progress)
-        rows += _torch(name, path, robot, Q, ee, repeats, progress, notes, torch_threads)
+        if floating:  # the torch rows compare the URDF as both libraries read it: fixed base
+            fixed = Robot.from_urdf(str(path), mimic=False)
+            rows += _torch(name, path, fixed, _configurations(fixed, LARGE, seed), ee, repeats, progress, notes,
+                           torch_threads)
+        else:
+            rows += _torch(name, path, robot, Q, ee, repeats, progress, notes, torch_threads)
         if numba_available():
             rows += _complications(name, robot, Q, ee, quantities, repeats, progress)
     env = _environment(seed, load_before, time.perf_counter() - started)

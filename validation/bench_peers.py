@@ -8,8 +8,9 @@ seed 0) and, like the agreement tables, through the adapter protocol
 (``validation.adapters.base``): ``fk(Q, frames)`` of every frame and
 ``jacobian(Q, end_effector, "local_world_aligned")``, the one reference every
 built-in peer has. Third-party adapters (``module:Class``) are rows like ours.
-Beside them, the libraries' own inner loops without any adapter work:
-Pinocchio ``framesForwardKinematics`` / ``computeFrameJacobian``, MuJoCo
+Beside them, the libraries' own inner loops without any adapter work, as
+each adapter's ``native_loops`` gives them: Pinocchio
+``framesForwardKinematics`` / ``computeFrameJacobian``, MuJoCo
 ``mj_kinematics`` (+ ``mj_comPos`` + ``mj_jacBody``) and Drake
 ``SetPositions`` + ``EvalBodyPoseInWorld`` / ``CalcJacobianSpatialVelocity``.
 
@@ -56,78 +57,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"peers suite: alternating repeats (default {REPEATS})")
 
 
-def _native_rows(label, ad, frames, ee):
-    """The library's own loop for an adapter we know, without the adapter's conversions."""
-    rows = {}
-    if label == "pinocchio":
-        import pinocchio as pin
-
-        fee = ad.frame_id(ee)
-        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-        def prep(Q):
-            return [np.ascontiguousarray(q) for q in ad.pin_q(Q)]
-
-        def fk(P):
-            for q in P:
-                pin.framesForwardKinematics(ad.model, ad.data, q)
-
-        def jac(P):
-            for q in P:
-                pin.computeFrameJacobian(ad.model, ad.data, q, fee, lwa)
-        rows["pinocchio (fFK loop)", "fk"] = (prep, fk)
-        rows["pinocchio (cFJ loop)", "jacobian"] = (prep, jac)
-    elif label == "mujoco":
-        import mujoco
-
-        m, d, b = ad.model, ad.data, ad._body(ee)
-        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-
-        def prep(Q):
-            return [ad.mj_q(q) for q in Q]
-
-        def fk(P):
-            for qpos in P:
-                d.qpos[:] = qpos
-                mujoco.mj_kinematics(m, d)
-
-        def jac(P):
-            for qpos in P:
-                d.qpos[:] = qpos
-                mujoco.mj_kinematics(m, d)
-                mujoco.mj_comPos(m, d)
-                if m.nv:  # mj_jacBody crashes on nv = 0
-                    mujoco.mj_jacBody(m, d, jacp, jacr, b)
-        rows["mujoco (mj_kinematics loop)", "fk"] = (prep, fk)
-        rows["mujoco (mj_kinematics + mj_jacBody loop)", "jacobian"] = (prep, jac)
-    elif label == "drake":
-        from pydrake.multibody.tree import JacobianWrtVariable
-
-        plant, ctx = ad.plant, ad.context
-        bodies = [ad._bodies[f] for f in frames]
-        bf, world = ad._bodies[ee].body_frame(), plant.world_frame()
-
-        def prep(Q):
-            return [ad.drake_q(q) for q in Q]
-
-        def fk(P):
-            for q in P:
-                plant.SetPositions(ctx, q)
-                for body in bodies:
-                    plant.EvalBodyPoseInWorld(ctx, body)
-
-        def jac(P):
-            for q in P:
-                plant.SetPositions(ctx, q)
-                plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, bf, np.zeros(3),
-                                                  world, world)
-        rows["drake (SetPositions + poses loop)", "fk"] = (prep, fk)
-        rows["drake (CalcJacobianSpatialVelocity loop)", "jacobian"] = (prep, jac)
-    return rows
-
-
 def _bench_robot(robot, path, specs, repeats, notes):
-    from finite_screw import robots as registry
+    from finite_screw import registry
 
     from .adapters import adapter_class
     from .sampling import sample
@@ -166,7 +97,9 @@ def _bench_robot(robot, path, specs, repeats, notes):
         if REFERENCE in tuple(getattr(ad, "references", ())):
             blocks[f"{label} (adapter)", "jacobian"] = (lambda ad=ad: ad.jacobian(next(batches), ee, REFERENCE))
         try:
-            for key, (prep, body) in _native_rows(label, ad, frames, ee).items():
+            # The library's own loop, for an adapter that offers one (``native_loops``).
+            native = getattr(ad, "native_loops", None)
+            for key, (prep, body) in (native(frames, ee) if native is not None else {}).items():
                 P = prep(Q)
                 blocks[key] = (lambda body=body, P=P: body(P))
         except Exception as exc:

@@ -14,7 +14,8 @@ panda) at batch 1e4 and the robot's deepest frame, one row per quantity:
 - ``kinematic_hessian`` (world): vs computeJointJacobians +
   computeJointKinematicHessians + getFrameKinematicHessian.
 
-Each Pinocchio loop writes into a preallocated array, as ours returns one.
+Each Pinocchio loop (``PinocchioSecondOrder.native_loops``, the adapter's)
+writes into a preallocated array, as ours returns one.
 The pairs run back to back in alternating repeats (``bench.pair``); a row
 quotes the median of the per-repeat ratios (Pinocchio's time over ours).
 Targets (the issue): at least 3x for ``jacobian_time_variation`` and
@@ -56,46 +57,13 @@ def _deepest_frame(robot) -> str:
     return robot.frame_names[int(np.argmax(depth))]
 
 
-def _pinocchio_loops(peer, Qp, Vp, Ap, fid, nv):
-    """Pinocchio's per-configuration loop for each row, writing into preallocated arrays."""
-    pin, m, d = peer.pin, peer.model, peer.data
-    B = len(Qp)
-    out_jd, out_a, out_h = np.empty((B, 6, m.nv)), np.empty((B, 6)), np.empty((B, 6, m.nv, m.nv))
-    WORLD, LWA = pin.ReferenceFrame.WORLD, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-    def jdot():
-        for i in range(B):
-            pin.computeJointJacobiansTimeVariation(m, d, Qp[i], Vp[i])
-            out_jd[i] = pin.getFrameJacobianTimeVariation(m, d, fid, WORLD)
-
-    def acc():
-        for i in range(B):
-            pin.forwardKinematics(m, d, Qp[i], Vp[i], Ap[i])
-            out_a[i] = pin.getFrameAcceleration(m, d, fid, WORLD).vector
-
-    def classical():
-        for i in range(B):
-            pin.forwardKinematics(m, d, Qp[i], Vp[i], Ap[i])
-            out_a[i] = pin.getFrameClassicalAcceleration(m, d, fid, LWA).vector
-
-    def hessian():
-        for i in range(B):
-            pin.computeJointJacobians(m, d, Qp[i])
-            pin.updateFramePlacements(m, d)
-            pin.computeJointKinematicHessians(m, d)
-            out_h[i] = pin.getFrameKinematicHessian(m, d, fid, WORLD)
-
-    return {"jacobian_time_variation": jdot, "frame_acceleration": acc,
-            "frame_acceleration classical": classical, "kinematic_hessian": hessian}
-
-
 def run(robots=DEFAULT_ROBOTS, batch: int = BATCH, repeats: int = MIN_REPEATS, seed: int = 0,
         progress=print) -> dict:
-    from finite_screw import robots as registry
+    from finite_screw import registry
     from finite_screw.settings import get_backend
 
+    from .adapters.pinocchio_peer import PinocchioSecondOrder
     from .sampling import sample
-    from .second_order import PinocchioSecondOrder
 
     rows = []
     for name in robots:
@@ -109,7 +77,7 @@ def run(robots=DEFAULT_ROBOTS, batch: int = BATCH, repeats: int = MIN_REPEATS, s
         V, A = rng.standard_normal((2, batch, robot.nv))
         Qp = np.array([peer.q(q) for q in Q])
         Vp, Ap = V @ peer.E.T, A @ peer.E.T
-        loops = _pinocchio_loops(peer, Qp, Vp, Ap, peer.frame_id(frame), robot.nv)
+        loops = peer.native_loops(Qp, Vp, Ap, frame)
         for quantity, (ref, classical, need) in ROWS.items():
             if quantity.startswith("jacobian"):
                 ours = lambda: robot.jacobian_time_variation(Q, V, frame, ref)  # noqa: E731

@@ -81,7 +81,7 @@ def measure_robot(robot, frame: str, configs: int, seed: int) -> dict:
 def run(robots="all", configs: int = 1000, seed: int = 0, out=None, command=None) -> dict:
     """Measure every robot (or the comma-separated / listed ``robots``)."""
     from finite_screw import Robot
-    from finite_screw import robots as registry
+    from finite_screw import registry
     from finite_screw.errors import URDFError
 
     names = registry.names() if robots in ("all", None) else (

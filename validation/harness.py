@@ -335,7 +335,7 @@ def resolve_robots(robots) -> list[tuple[str, str]]:
     file. An unknown name raises ``finite_screw.RobotNotFoundError`` (a
     ``KeyError``); a missing file ``FileNotFoundError``.
     """
-    from finite_screw import robots as registry
+    from finite_screw import registry
 
     if isinstance(robots, str):
         robots = registry.names() if robots == "all" else [r for r in robots.split(",") if r.strip()]
@@ -357,8 +357,9 @@ def resolve_systems(peers) -> tuple[str, ...]:
     Raises :class:`~.adapters.UnknownPeerError` (a ValueError listing the known
     peers) for an unknown name or a ``module:Class`` that does not import.
     """
-    if isinstance(peers, str):
-        peers = [p for p in peers.split(",") if p.strip()]
+    from .adapters import expand_all  # ``all``: every installed built-in peer
+
+    peers = expand_all(peers)
     specs = ["finite-screw"] + [resolve(p) for p in peers if str(p).strip() != "finite-screw"]
     return tuple(dict.fromkeys(specs))
 

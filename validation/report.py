@@ -17,22 +17,21 @@ string ``"inf"``, keeping the file strict JSON.
 from __future__ import annotations
 
 import csv
-import io
 import json
 import math
 from dataclasses import asdict, fields
 from pathlib import Path
 
+from . import plots
 from ._io import write_atomic
 from .harness import Record, Result
 
 __all__ = ["write_atomic", "write_report", "markdown", "FILES"]
 
-FILES = ("agreement.md", "agreement.csv", "agreement.json", "agreement.png")
+FILES = ("agreement.md", "agreement.csv", "agreement.json", "agreement.png", "agreement_robots.png")
 _SHORT = {"fk_position": "FK position (m)", "fk_rotation": "FK rotation (rad)",
           "jacobian_world": "J world", "jacobian_local": "J local",
           "jacobian_local_world_aligned": "J local_world_aligned"}
-_ZERO_FLOOR = 1e-17  # where an exact 0 is drawn on the log axis
 
 
 def _num(x) -> str:
@@ -253,7 +252,7 @@ def markdown(result: Result) -> str:
 
 
 # --------------------------------------------------------------------------
-# CSV / JSON / PNG
+# CSV / JSON (the figures: validation/plots.py)
 
 
 def _write_csv(result: Result, f) -> None:
@@ -269,63 +268,9 @@ def _write_json(result: Result, f) -> None:
     f.write("\n")
 
 
-def _write_png(result: Result, f) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")  # no display; safe in CI
-    import matplotlib.pyplot as plt
-
-    recs = result.records
-    rows = sorted({(r.robot, r.mimic) for r in recs}, key=lambda x: (x[0], x[1] != "independent"))
-    labels = [rb if m == "independent" else f"{rb} (followed)" for rb, m in rows]
-    index = {row: i for i, row in enumerate(rows)}
-    quantities = [q for q in _quantities(result) if any(r.quantity == q for r in recs)] or ["fk_position"]
-    pairs = pairs_of(result)
-    cmap = plt.get_cmap("tab10")
-    colors = {p: cmap(i % 10) for i, p in enumerate(pairs)}
-    step = 0.8 / max(len(pairs), 1)
-    height = max(3.0, 1.2 + 0.06 * len(pairs) * len(rows))
-    fig, axes = plt.subplots(1, len(quantities), figsize=(3.4 * len(quantities) + 1.5, height),
-                             sharey=True, squeeze=False)
-    for ax, q in zip(axes[0], quantities):
-        for k, pair in enumerate(pairs):
-            rs = [r for r in recs if (r.a, r.b) == pair and r.quantity == q]
-            if not rs:
-                continue
-            y = [index[(r.robot, r.mimic)] - 0.4 + (k + 0.5) * step for r in rs]
-            lo = [max(r.median_error, _ZERO_FLOOR) for r in rs]
-            hi = [max(min(r.max_error, 1e3), _ZERO_FLOOR) for r in rs]
-            p99 = [max(min(r.p99_error, 1e3), _ZERO_FLOOR) for r in rs]
-            ax.hlines(y, lo, hi, color=colors[pair], lw=1.5)
-            ax.plot(lo, y, "o", ms=2.5, color=colors[pair])
-            ax.plot(p99, y, "|", ms=5, color=colors[pair])
-            ax.plot(hi, y, ">", ms=3.5, color=colors[pair],
-                    label=f"{pair[0]} vs {pair[1]}")
-            bad = [(h, yy) for h, yy, r in zip(hi, y, rs) if not r.agrees]
-            if bad:
-                ax.plot(*zip(*bad), "x", ms=7, color="red")
-            ax.axvline(rs[0].tolerance, color=colors[pair], ls="--", lw=0.8)
-        ax.set_xscale("log")
-        ax.set_title(_SHORT.get(q, q), fontsize=9)
-        ax.grid(True, axis="x", which="major", alpha=0.3)
-        ax.tick_params(labelsize=7)
-    axes[0][0].set_yticks(range(len(rows)))
-    axes[0][0].set_yticklabels(labels, fontsize=7)
-    axes[0][0].set_ylim(len(rows) - 0.5, -0.5)
-    handles, names = axes[0][0].get_legend_handles_labels()
-    fig.suptitle("Error per robot: median (o), p99 (|), max (>); dashed: tolerance; red x: over "
-                 f"tolerance; exact 0 drawn at {_ZERO_FLOOR:g}", fontsize=9)
-    if handles:
-        fig.legend(handles, names, loc="lower center", ncol=min(len(handles), 4), fontsize=8)
-    fig.tight_layout(rect=(0, (0.5 / height) if handles else 0, 1, 1 - 0.35 / height))
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    f.write(buf.getvalue())
-
-
 def write_report(result: Result, out_dir) -> dict[str, Path]:
-    """Write the four files into ``out_dir`` (created if needed)."""
+    """Write the report's files (``FILES``) into ``out_dir`` (created if needed); the figures are
+    validation/plots.py's, drawn from the same records as agreement.json."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     text = markdown(result)
@@ -333,5 +278,5 @@ def write_report(result: Result, out_dir) -> dict[str, Path]:
         "md": write_atomic(out / "agreement.md", lambda f: f.write(text)),
         "csv": write_atomic(out / "agreement.csv", lambda f: _write_csv(result, f)),
         "json": write_atomic(out / "agreement.json", lambda f: _write_json(result, f)),
-        "png": write_atomic(out / "agreement.png", lambda f: _write_png(result, f), binary=True),
+        **plots.write_agreement_figures(_json_safe(result.to_dict()), out),
     }

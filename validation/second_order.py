@@ -37,16 +37,18 @@ Peers, per mode:
   (``J-dot v`` of the frame origin, world) against our ``local_world_aligned``
   ``J-dot @ v``.
 
-The small translation layer (``PinocchioSecondOrder``) maps joints by name,
-continuous joints to ``(cos, sin)``, planar joints to ``(x, y, cos, sin)``; a
-free-flyer keeps ``[x y z qx qy qz qw]``. Tests use it too.
+The peers are the adapters' (``validation/adapters/``), which hold every call
+into Pinocchio, MuJoCo and Drake: ``pinocchio_peer.PinocchioSecondOrder`` maps
+joints by name, continuous joints to ``(cos, sin)``, planar joints to ``(x, y,
+cos, sin)``, a free-flyer and a ball joint keep ``[x y z] qx qy qz qw``;
+``mujoco_peer.MujocoJacobianDot`` and ``drake_peer.DrakeBiasAcceleration``.
+Tests use them too (also importable from here).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -54,199 +56,18 @@ from pathlib import Path
 import numpy as np
 
 from ._io import write_text_atomic
+from .adapters.drake_peer import DrakeBiasAcceleration
+from .adapters.mujoco_peer import MujocoJacobianDot
+from .adapters.pinocchio_peer import SECOND_ORDER_QUANTITIES as QUANTITIES
+from .adapters.pinocchio_peer import PinocchioSecondOrder
 
-__all__ = ["QUANTITIES", "PinocchioSecondOrder", "compare", "main", "run"]
+__all__ = ["QUANTITIES", "PinocchioSecondOrder", "MujocoJacobianDot", "DrakeBiasAcceleration", "compare",
+           "main", "run"]
 
-QUANTITIES = ("jacobian_dot", "acceleration", "classical_acceleration", "hessian")
 REFERENCES = ("world", "local", "local_world_aligned")
 TOLERANCE = 1e-9
 #: Central differences (step 1e-6) of metre-sized robots' Jacobians are good to ~1e-9.
 FD_TOLERANCE = 1e-6
-
-
-def _pin():
-    try:
-        import pinocchio
-    except ImportError as exc:  # pragma: no cover - depends on the install
-        raise ImportError("the second-order sweep needs Pinocchio: pip install 'finite-screw[validation]'") from exc
-    return pinocchio
-
-
-class PinocchioSecondOrder:
-    """One Pinocchio model of ``robot``'s URDF, answering in ``robot``'s layout.
-
-    ``native_mimic=False``: followers are independent Pinocchio joints, fed
-    their leader's values when ``robot`` follows them (the chain rule above).
-    ``native_mimic=True``: Pinocchio's own mimic model.
-    """
-
-    def __init__(self, urdf_path, robot, *, floating_base: bool = False, native_mimic: bool = False):
-        pin = self.pin = _pin()
-        root = (pin.JointModelFreeFlyer(),) if floating_base else ()
-        self.model = pin.buildModelFromUrdf(str(urdf_path), *root, mimic=bool(native_mimic))
-        self.data = self.model.createData()
-        self.robot = robot
-        self.refs = {"world": pin.ReferenceFrame.WORLD, "local": pin.ReferenceFrame.LOCAL,
-                     "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED}
-        own = {j.name: j for j in robot.joints}
-        m = self.model
-        # (pin joint, our q index, our v index, multiplier, offset, kind)
-        self.entries = []
-        E = np.zeros((m.nv, robot.nv))
-        for i in range(1, m.njoints):
-            joint, name = m.joints[i], m.names[i]
-            if joint.nq == 0:  # a Pinocchio mimic follower: its leader's column carries it
-                continue
-            if name in own:
-                j, mult, offset = own[name], 1.0, 0.0
-            elif name in robot.mimic:
-                leader, mult, offset = robot.mimic[name]
-                j = own[leader]
-            else:
-                raise ValueError(f"pinocchio: joint {name!r} is not in the finite-screw model")
-            short = joint.shortname()
-            kind = ("continuous" if "RUB" in short or "Unbounded" in short else
-                    "planar" if "Planar" in short else "floating" if "FreeFlyer" in short else "one")
-            self.entries.append((joint, j, mult, offset, kind))
-            for b in range(joint.nv):
-                E[joint.idx_v + b, j.v_index + b] += mult
-        self.E = E
-
-    def frame_id(self, frame: str) -> int:
-        fid = self.model.getFrameId(frame, self.pin.FrameType.BODY)
-        if fid >= self.model.nframes:  # getFrameId answers nframes for an unknown name
-            raise KeyError(f"pinocchio: unknown frame {frame!r}")
-        return fid
-
-    def q(self, q: np.ndarray) -> np.ndarray:
-        """Our ``q (nq,)`` -> Pinocchio's."""
-        out = np.zeros(self.model.nq)
-        for joint, j, mult, offset, kind in self.entries:
-            k, x = joint.idx_q, q[j.q_slice]
-            if kind == "continuous":
-                t = mult * x[0] + offset
-                out[k], out[k + 1] = math.cos(t), math.sin(t)
-            elif kind == "planar":
-                out[k:k + 2] = x[:2]
-                out[k + 2], out[k + 3] = math.cos(x[2]), math.sin(x[2])
-            elif kind == "floating":
-                out[k:k + 7] = x
-            else:
-                out[k] = mult * x[0] + offset
-        return out
-
-    def evaluate(self, q, v, a, frames, quantities=QUANTITIES):
-        """Every quantity for one configuration: ``{(quantity, frame, reference): array}``
-        in our layout."""
-        pin, m, d, E = self.pin, self.model, self.data, self.E
-        qp, vp, ap = self.q(q), E @ v, E @ a
-        fids = [self.frame_id(f) for f in frames]
-        out = {}
-        if "jacobian_dot" in quantities:
-            pin.computeJointJacobiansTimeVariation(m, d, qp, vp)
-            for f, fid in zip(frames, fids):
-                for ref, rf in self.refs.items():
-                    out["jacobian_dot", f, ref] = pin.getFrameJacobianTimeVariation(m, d, fid, rf) @ E
-        if "acceleration" in quantities or "classical_acceleration" in quantities:
-            pin.forwardKinematics(m, d, qp, vp, ap)
-            pin.updateFramePlacements(m, d)
-            for f, fid in zip(frames, fids):
-                for ref, rf in self.refs.items():
-                    out["acceleration", f, ref] = pin.getFrameAcceleration(m, d, fid, rf).vector.copy()
-                    out["classical_acceleration", f, ref] = pin.getFrameClassicalAcceleration(m, d, fid, rf).vector.copy()
-        if "hessian" in quantities:
-            pin.computeJointJacobians(m, d, qp)
-            pin.updateFramePlacements(m, d)
-            pin.computeJointKinematicHessians(m, d)  # RuntimeError on a Pinocchio mimic model
-            for f, fid in zip(frames, fids):
-                for ref, rf in self.refs.items():
-                    H = np.asarray(pin.getFrameKinematicHessian(m, d, fid, rf))
-                    # Column-major storage seen through C strides (docs/second_order.md).
-                    H = H.ravel(order="C").reshape(H.shape, order="F")
-                    out["hessian", f, ref] = E.T @ H @ E  # [i, j, k] = sum_ab E[a, j] H[i, a, b] E[b, k]
-        return out
-
-
-    def jacobian_dot_fd(self, q, v, frame, reference, e: float = 1e-6) -> np.ndarray:
-        """Pinocchio's own central difference of its frame Jacobian along ``integrate(q, ±e v)``:
-        what its J-dot must equal (a check of the peer against itself)."""
-        pin, m, d, E = self.pin, self.model, self.data, self.E
-        qp, vp = self.q(q), E @ v
-        fid, rf = self.frame_id(frame), self.refs[reference]
-        J = [pin.computeFrameJacobian(m, d, pin.integrate(m, qp, s * e * vp), fid, rf) @ E for s in (1, -1)]
-        return (J[0] - J[1]) / (2 * e)
-
-
-class MujocoJacobianDot:
-    """MuJoCo's ``mj_jacDot`` at a frame's origin: our ``local_world_aligned`` J-dot.
-
-    Built on the harness's MuJoCo adapter (its URDF preparation and ``mj_q``);
-    only robots whose moving joints are all 1-DoF, followers independent
-    (MuJoCo's mimic equality constraints do not move kinematics; its free and
-    planar joints use other velocity coordinates). Sequence:
-    ``mj_kinematics``, ``mj_comPos``, ``mj_comVel`` (qvel set), then ``mj_jacDot``.
-    """
-
-    def __init__(self, urdf_path, robot):
-        from .adapters.mujoco_peer import MujocoAdapter
-
-        if any(t not in ("revolute", "continuous", "prismatic") for t in robot.joint_types) or robot.mimic:
-            raise ValueError("mujoco J-dot peer: 1-DoF joints only, followers independent")
-        self.adapter = MujocoAdapter(urdf_path, mimic=False, joint_names=list(robot.joint_names))
-        self.mj, m = self.adapter._mj, self.adapter.model
-        J = self.mj.mjtObj.mjOBJ_JOINT
-        # our velocity -> MuJoCo dof, by joint name
-        self.dof = np.array([int(m.jnt_dofadr[self.mj.mj_name2id(m, J, j.name)]) for j in robot.joints], dtype=int)
-
-    def body(self, frame: str) -> int:
-        return self.mj.mj_name2id(self.adapter.model, self.mj.mjtObj.mjOBJ_BODY, frame)
-
-    def jacobian_dot(self, q, v, frame) -> np.ndarray | None:
-        """``(6, nv)`` rows (v; w), or None where MuJoCo has no body of its own for the frame."""
-        mj, m, d = self.mj, self.adapter.model, self.adapter.data
-        b = self.body(frame)
-        if b <= 0 or m.nv == 0:
-            return None
-        d.qpos[:] = self.adapter.mj_q(q)
-        d.qvel[:] = 0.0
-        d.qvel[self.dof] = v
-        mj.mj_kinematics(m, d)
-        mj.mj_comPos(m, d)
-        mj.mj_comVel(m, d)
-        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-        mj.mj_jacDot(m, d, jacp, jacr, d.xpos[b].copy(), b)
-        return np.concatenate([jacp, jacr])[:, self.dof]
-
-
-class DrakeBiasAcceleration:
-    """Drake's bias acceleration ``J-dot v`` of a frame origin (``CalcBiasSpatialAcceleration``,
-    measured and expressed in the world): our ``local_world_aligned`` ``J-dot @ v``.
-
-    Built on the harness's Drake adapter (its URDF preparation, welded root,
-    ``drake_q``); 1-DoF robots, followers independent, velocities mapped by
-    joint name (``velocity_start``).
-    """
-
-    def __init__(self, urdf_path, robot):
-        from .adapters.drake_peer import DrakeAdapter
-
-        if any(t not in ("revolute", "continuous", "prismatic") for t in robot.joint_types) or robot.mimic:
-            raise ValueError("drake bias peer: 1-DoF joints only, followers independent")
-        self.adapter = DrakeAdapter(urdf_path, mimic=False, joint_names=list(robot.joint_names))
-        plant = self.adapter.plant
-        self.vstart = np.array([plant.GetJointByName(j.name).velocity_start() for j in robot.joints], dtype=int)
-        self.kV = self.adapter._tree.JacobianWrtVariable.kV
-
-    def bias(self, q, v, frame) -> np.ndarray:
-        """``(6,)`` rows (linear; angular)."""
-        plant, ctx = self.adapter.plant, self.adapter.context
-        plant.SetPositions(ctx, self.adapter.drake_q(q))
-        vd = np.zeros(plant.num_velocities())
-        vd[self.vstart] = v
-        plant.SetVelocities(ctx, vd)
-        A = plant.CalcBiasSpatialAcceleration(ctx, self.kV, plant.GetBodyByName(frame).body_frame(), np.zeros(3),
-                                              plant.world_frame(), plant.world_frame())
-        return np.concatenate([A.translational(), A.rotational()])
 
 
 def compare_drake(robot, peer: DrakeBiasAcceleration, Q, V, frames) -> dict:
@@ -323,7 +144,7 @@ def compare(robot, peer: PinocchioSecondOrder, Q, V, A, frames, quantities=QUANT
 
 def run(names=None, configs: int = 1000, seed: int = 0, frames: int | None = 8, progress=None,
         mujoco_configs: int = 100) -> dict:
-    from finite_screw import robots as registry
+    from finite_screw import registry
     from finite_screw.validation.sampling import sample
 
     names = registry.names() if names is None else list(names)

@@ -5,7 +5,9 @@ declares what it supports) is documented in :mod:`.base`; this module is the
 registry. A system is named by
 
 - a built-in name: ``finite-screw``, ``pinocchio``, ``pytorch-kinematics``,
-  ``mujoco``, ``drake``;
+  ``mujoco``, ``drake``, and the scoreboard's (``peers`` extra) ``pybullet``,
+  ``roboticstoolbox``, ``kinpy``, ``ikpy``, ``yourdfpy``, ``urchin``,
+  ``pytransform3d``, ``mjx``; ``all`` is every built-in peer that is installed;
 - a name registered by an installed package in the entry-point group
   ``finite_screw.adapters`` (``my-fk = "my_pkg.adapter:MyAdapter"`` under
   ``[project.entry-points."finite_screw.adapters"]``);
@@ -26,6 +28,7 @@ from .base import (REFERENCES, Adapter, Unsupported, file_format, import_peer, o
 __all__ = [
     "SYSTEMS",
     "PEERS",
+    "PEER_MODULES",
     "REFERENCES",
     "ENTRY_POINT_GROUP",
     "Adapter",
@@ -37,6 +40,9 @@ __all__ = [
     "MujocoAdapter",
     "DrakeAdapter",
     "known_systems",
+    "installed_peers",
+    "expand_all",
+    "SCOREBOARD_PEERS",
     "resolve",
     "adapter_class",
     "load_adapter",
@@ -56,9 +62,26 @@ BUILTIN = {
     "pytorch-kinematics": "finite_screw.validation.adapters.pytorch_kinematics_peer:PytorchKinematicsAdapter",
     "mujoco": "finite_screw.validation.adapters.mujoco_peer:MujocoAdapter",
     "drake": "finite_screw.validation.adapters.drake_peer:DrakeAdapter",
+    # The scoreboard's peers (docs/peers.md), installed by the ``peers`` extra.
+    "pybullet": "finite_screw.validation.adapters.pybullet_peer:PybulletAdapter",
+    "roboticstoolbox": "finite_screw.validation.adapters.roboticstoolbox_peer:RoboticstoolboxAdapter",
+    "kinpy": "finite_screw.validation.adapters.kinpy_peer:KinpyAdapter",
+    "ikpy": "finite_screw.validation.adapters.ikpy_peer:IkpyAdapter",
+    "yourdfpy": "finite_screw.validation.adapters.yourdfpy_peer:YourdfpyAdapter",
+    "urchin": "finite_screw.validation.adapters.urchin_peer:UrchinAdapter",
+    "pytransform3d": "finite_screw.validation.adapters.pytransform3d_peer:Pytransform3dAdapter",
+    "mjx": "finite_screw.validation.adapters.mjx_peer:MjxAdapter",
 }
 SYSTEMS = tuple(BUILTIN)
 PEERS = SYSTEMS[1:]
+#: The peers of the ``peers`` extra (the scoreboard's, docs/peers.md).
+SCOREBOARD_PEERS = ("pybullet", "roboticstoolbox", "kinpy", "ikpy", "yourdfpy", "urchin", "pytransform3d", "mjx")
+#: The library each built-in peer imports (checked with ``importlib.util.find_spec``
+#: by ``finite-screw validate`` before any work, without importing it).
+PEER_MODULES = {"pinocchio": "pinocchio", "pytorch-kinematics": "pytorch_kinematics", "mujoco": "mujoco",
+                "drake": "pydrake", "pybullet": "pybullet", "roboticstoolbox": "roboticstoolbox",
+                "kinpy": "kinpy", "ikpy": "ikpy", "yourdfpy": "yourdfpy", "urchin": "urchin",
+                "pytransform3d": "pytransform3d", "mjx": "mujoco.mjx"}
 ENTRY_POINT_GROUP = "finite_screw.adapters"
 
 
@@ -97,6 +120,30 @@ def _import_class(target: str, spec: str):
     return obj
 
 
+def installed_peers() -> list[str]:
+    """Every built-in peer whose library is installed (found without importing it), in
+    :data:`BUILTIN` order: what ``--peers all`` means."""
+    import importlib.util
+
+    def found(module):
+        try:
+            return importlib.util.find_spec(module) is not None
+        except (ImportError, ValueError):  # a parent package missing
+            return False
+    return [p for p in PEERS if found(PEER_MODULES[p])]
+
+
+def expand_all(peers) -> list[str]:
+    """A ``--peers`` list (comma-separated string or list) with ``all`` replaced by
+    :func:`installed_peers` (duplicates dropped, order kept)."""
+    if isinstance(peers, str):
+        peers = [p for p in peers.split(",") if p.strip()]
+    out = []
+    for p in peers:
+        out += installed_peers() if str(p).strip() == "all" else [str(p).strip()]
+    return list(dict.fromkeys(out))
+
+
 def resolve(spec: str) -> str:
     """Check a system spec without importing its library; returns it stripped.
 
@@ -127,11 +174,6 @@ def adapter_class(spec: str):
     return _import_class(target, spec)
 
 
-def system_name(spec: str) -> str:
-    """The label a spec's adapter reports: its class ``name``, else the spec."""
-    return getattr(adapter_class(spec), "name", spec)
-
-
 def load_adapter(system: str, path, *, mimic: bool, joint_names=None):
     """Load ``path`` into ``system`` (a spec); raises whatever the system raises.
 
@@ -144,7 +186,10 @@ def load_adapter(system: str, path, *, mimic: bool, joint_names=None):
 def __getattr__(name):  # the adapter classes, imported on first use
     lazy = {"FiniteScrewAdapter": "finite-screw", "PinocchioAdapter": "pinocchio",
             "PytorchKinematicsAdapter": "pytorch-kinematics", "MujocoAdapter": "mujoco",
-            "DrakeAdapter": "drake"}
+            "DrakeAdapter": "drake", "PybulletAdapter": "pybullet",
+            "RoboticstoolboxAdapter": "roboticstoolbox", "KinpyAdapter": "kinpy", "IkpyAdapter": "ikpy",
+            "YourdfpyAdapter": "yourdfpy", "UrchinAdapter": "urchin",
+            "Pytransform3dAdapter": "pytransform3d", "MjxAdapter": "mjx"}
     if name in lazy:
         return adapter_class(lazy[name])
     raise AttributeError(name)

@@ -70,6 +70,19 @@ An output of the wrong shape, a non-finite number, or a pose that is not a
 rigid transform is recorded against the system that returned it, and the
 sweep goes on.
 
+Optional: the library's own loops
+---------------------------------
+``native_loops(frames, end_effector) -> {(label, quantity): (prepare, loop)}``
+    for the peers benchmark (``finite-screw bench --suites peers``): the
+    library's inner loop without the adapter's conversions, beside the
+    adapter's rows. ``quantity`` is ``"fk"`` or ``"jacobian"``;
+    ``prepare(Q)`` converts canonical configurations once (untimed) and
+    ``loop(P)`` is what is timed. :class:`Adapter` answers ``{}`` (no such row).
+
+The built-in peers' modules hold every call the validation makes into their
+library (the benchmarks' loops, second order, MJCF/SDF loading, corpus poses):
+nothing outside ``validation/adapters/`` imports a peer.
+
 :class:`Adapter` below is a convenience base class (the name mapping and
 the checks); a duck-typed class with the same attributes works as well.
 """
@@ -94,6 +107,7 @@ __all__ = [
     "urdf_mimic_joints",
     "urdf_kinematics_xml",
     "file_format",
+    "short_reason",
 ]
 
 
@@ -123,6 +137,13 @@ def import_peer(module: str, extra: str = "validation"):
     except ImportError as exc:
         raise ImportError(f"the validation harness needs {module!r}: "
                           f"pip install 'finite-screw[{extra}]'") from exc
+
+
+def short_reason(exc: BaseException) -> str:
+    """The first line of ``"Type: message"`` of an exception, at most 200 characters
+    (how a report names a peer's failure)."""
+    text = f"{type(exc).__name__}: {exc}".strip().splitlines()
+    return text[0][:200] if text else type(exc).__name__
 
 
 def file_format(path) -> str:
@@ -216,6 +237,10 @@ class Adapter:
         """``Q (N, nq)`` canonical -> ``(N, 6, nv)``, rows ``(v; w)``."""
         raise NotImplementedError
 
+    def native_loops(self, frames: list[str], end_effector: str) -> dict:
+        """The library's own loops for the peers benchmark (module docstring); none here."""
+        return {}
+
     # Helpers shared by the subclasses -------------------------------------
 
     def _adopt_order(self, native: dict[str, str], joint_names) -> None:
@@ -258,6 +283,11 @@ class Adapter:
 
 
 # ------------------------------------------------------------------ shared conversions
+#
+# The adapters keep their own rotation formulas instead of finite_screw.rotations,
+# on purpose (as validation/references.py does): they turn finite-screw's q into each
+# peer's, and a conversion shared with the library would let a rotation bug in it
+# agree with itself.
 
 
 def skew(p: np.ndarray) -> np.ndarray:

@@ -18,12 +18,19 @@
   that the other systems ignore, e.g. talos' mimic on a fixed joint).
 - Geometry is stripped before parsing (:func:`~.base.urdf_kinematics_xml`):
   Drake resolves ``package://`` meshes that kinematics does not need.
+
+Beyond the protocol, this module holds every other call into Drake that the
+validation makes: :meth:`DrakeAdapter.native_loops` (the library's own loops,
+for the peers benchmark), :class:`DrakeBiasAcceleration` (the second-order
+sweep) and :func:`drake_link_poses` (an SDF file's link poses, the corpus
+sweep's and the SDF tests' reference).
 """
 
 from __future__ import annotations
 
 import logging
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 
@@ -31,13 +38,17 @@ from .base import (REFERENCES, Adapter, FromLocalWorldAligned, Unsupported, file
                    import_peer, matrix_to_quat_wxyz, quat_xyzw_to_matrix, urdf_joint_origins,
                    urdf_kinematics_xml, urdf_mimic_joints)
 
-__all__ = ["DrakeAdapter"]
+__all__ = ["DrakeAdapter", "DrakeBiasAcceleration", "DrakeClosedLoops", "bundled_sdf_files", "drake_link_poses", "installed"]
 
 _KIND = {"revolute": "revolute", "prismatic": "prismatic", "quaternion_floating": "floating",
          "planar": "planar", "ball_rpy": None}
 
 
 class DrakeAdapter(FromLocalWorldAligned, Adapter):
+    """Drake's ``MultibodyPlant`` of the URDF. Beyond the protocol: ``plant`` and
+    ``context``; ``tree`` (the ``pydrake.multibody.tree`` module); ``bodies``
+    (body name -> Drake body, the world's too); :meth:`drake_q`."""
+
     name = "drake"
     tolerance_class = "float64"
     formats = ("urdf",)
@@ -47,7 +58,7 @@ class DrakeAdapter(FromLocalWorldAligned, Adapter):
     def __init__(self, urdf_path, *, mimic: bool, joint_names=None):
         plant_mod = import_peer("pydrake.multibody.plant")
         parsing = import_peer("pydrake.multibody.parsing")
-        self._tree = import_peer("pydrake.multibody.tree")
+        self.tree = import_peer("pydrake.multibody.tree")
         # Drake reports every URDF tag it ignores (safety_controller, gazebo, ...)
         # through Python logging; they say nothing about kinematics.
         logging.getLogger("drake").setLevel(logging.ERROR)
@@ -78,7 +89,7 @@ class DrakeAdapter(FromLocalWorldAligned, Adapter):
         origins = urdf_joint_origins(urdf_path)
         self._joints, native = {}, {}
         for k in range(plant.num_joints()):
-            joint = plant.get_joint(self._tree.JointIndex(k))
+            joint = plant.get_joint(self.tree.JointIndex(k))
             if joint.num_velocities() == 0:
                 continue  # welds (fixed joints, and the root's)
             kind = _KIND.get(joint.type_name())
@@ -93,11 +104,11 @@ class DrakeAdapter(FromLocalWorldAligned, Adapter):
             native[name] = kind
             self._joints[name] = joint
         self._adopt_order(native, joint_names)
-        self._bodies = {}
+        self.bodies = {}
         for k in range(plant.num_bodies()):
-            body = plant.get_body(self._tree.BodyIndex(k))
-            self._bodies[body.name()] = body  # the world too: a URDF link named "world" is it
-        self.frame_names = list(self._bodies)
+            body = plant.get_body(self.tree.BodyIndex(k))
+            self.bodies[body.name()] = body  # the world too: a URDF link named "world" is it
+        self.frame_names = list(self.bodies)
         self._world = plant.world_frame()
         self.lower = np.full(self.nq, -np.inf)
         self.upper = np.full(self.nq, np.inf)
@@ -128,7 +139,7 @@ class DrakeAdapter(FromLocalWorldAligned, Adapter):
         self.plant.SetPositions(self.context, self.drake_q(q))
 
     def _pose(self, frame):
-        return self.plant.EvalBodyPoseInWorld(self.context, self._bodies[frame]).GetAsMatrix4()
+        return self.plant.EvalBodyPoseInWorld(self.context, self.bodies[frame]).GetAsMatrix4()
 
     def fk(self, Q, frames):
         Q = self._check_Q(Q)
@@ -142,8 +153,8 @@ class DrakeAdapter(FromLocalWorldAligned, Adapter):
 
     def _jacobian_lwa(self, Q, frame):
         """``(N, 6, nv)`` world-axes Jacobians of the body origin, and ``(N, 4, 4)`` poses."""
-        plant, tree = self.plant, self._tree
-        body_frame = self._bodies[frame].body_frame()
+        plant, tree = self.plant, self.tree
+        body_frame = self.bodies[frame].body_frame()
         out, poses = np.empty((Q.shape[0], 6, self.nv)), np.empty((Q.shape[0], 4, 4))
         for n, q in enumerate(Q):
             self._set(q)
@@ -174,3 +185,259 @@ class DrakeAdapter(FromLocalWorldAligned, Adapter):
     def _rotation_FM(self, joint) -> np.ndarray:
         X_FM = joint.frame_on_parent().CalcPose(self.context, joint.frame_on_child())
         return X_FM.inverse().rotation().matrix()
+
+    def native_loops(self, frames, end_effector) -> dict:
+        """Drake's own loops, without this adapter's conversions (the peers benchmark):
+        ``{(label, quantity): (prepare, loop)}``; ``prepare(Q)`` converts canonical
+        configurations once, ``loop(P)`` runs ``SetPositions`` and
+        ``EvalBodyPoseInWorld`` of ``frames`` (``"fk"``) or
+        ``CalcJacobianSpatialVelocity`` of ``end_effector`` (``"jacobian"``)."""
+        plant, ctx, kV = self.plant, self.context, self.tree.JacobianWrtVariable.kV
+        bodies = [self.bodies[f] for f in frames]
+        bf, world = self.bodies[end_effector].body_frame(), plant.world_frame()
+
+        def prepare(Q):
+            return [self.drake_q(q) for q in Q]
+
+        def fk(P):
+            for q in P:
+                plant.SetPositions(ctx, q)
+                for body in bodies:
+                    plant.EvalBodyPoseInWorld(ctx, body)
+
+        def jac(P):
+            for q in P:
+                plant.SetPositions(ctx, q)
+                plant.CalcJacobianSpatialVelocity(ctx, kV, bf, np.zeros(3), world, world)
+        return {("drake (SetPositions + poses loop)", "fk"): (prepare, fk),
+                ("drake (CalcJacobianSpatialVelocity loop)", "jacobian"): (prepare, jac)}
+
+
+class DrakeBiasAcceleration:
+    """Drake's bias acceleration ``J-dot v`` of a frame origin (``CalcBiasSpatialAcceleration``,
+    measured and expressed in the world): our ``local_world_aligned`` ``J-dot @ v``.
+
+    Built on :class:`DrakeAdapter` (its URDF preparation, welded root,
+    ``drake_q``); 1-DoF robots, followers independent, velocities mapped by
+    joint name (``velocity_start``).
+    """
+
+    def __init__(self, urdf_path, robot):
+        if any(t not in ("revolute", "continuous", "prismatic") for t in robot.joint_types) or robot.mimic:
+            raise ValueError("drake bias peer: 1-DoF joints only, followers independent")
+        self.adapter = DrakeAdapter(urdf_path, mimic=False, joint_names=list(robot.joint_names))
+        plant = self.adapter.plant
+        self.vstart = np.array([plant.GetJointByName(j.name).velocity_start() for j in robot.joints], dtype=int)
+        self.kV = self.adapter.tree.JacobianWrtVariable.kV
+
+    def bias(self, q, v, frame) -> np.ndarray:
+        """``(6,)`` rows (linear; angular)."""
+        plant, ctx = self.adapter.plant, self.adapter.context
+        plant.SetPositions(ctx, self.adapter.drake_q(q))
+        vd = np.zeros(plant.num_velocities())
+        vd[self.vstart] = v
+        plant.SetVelocities(ctx, vd)
+        A = plant.CalcBiasSpatialAcceleration(ctx, self.kV, plant.GetBodyByName(frame).body_frame(), np.zeros(3),
+                                              plant.world_frame(), plant.world_frame())
+        return np.concatenate([A.translational(), A.rotational()])
+
+
+# ---------------------------------------------------------------------- SDF files
+
+
+def installed() -> bool:
+    """Whether pydrake can be imported (found without importing it)."""
+    import importlib.util
+
+    return importlib.util.find_spec("pydrake") is not None
+
+
+def bundled_sdf_files() -> list[Path]:
+    """The SDF files the drake wheel ships (under ``pydrake/share``), sorted; none
+    without drake. Found without importing pydrake."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("pydrake")
+    if spec is None or not spec.submodule_search_locations:
+        return []
+    return sorted((Path(list(spec.submodule_search_locations)[0]) / "share").rglob("*.sdf"))
+
+
+def drake_link_poses(source: str | Path, robot, q: np.ndarray, model: str | None = None) -> dict[str, np.ndarray]:
+    """Drake's world pose of every link of ``robot`` (our SDF reading) at our ``q``.
+
+    Joints by name: a ball joint is Drake's BallRpyJoint (our quaternion as
+    roll-pitch-yaw), a universal joint ``j`` with our ``j`` and ``j::axis2``
+    is Drake's two angles. Links no joint moves are Drake's free bodies at
+    their default (file) pose. Nested-model links ``inner::a`` are Drake's
+    body ``a`` of model instance ``<model>::inner``.
+    """
+    Quaternion = import_peer("pydrake.common.eigen_geometry").Quaternion
+    drake_math = import_peer("pydrake.math")
+    RollPitchYaw, RotationMatrix = drake_math.RollPitchYaw, drake_math.RotationMatrix
+    Parser = import_peer("pydrake.multibody.parsing").Parser
+    MultibodyPlant = import_peer("pydrake.multibody.plant").MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    parser = Parser(plant)
+    if isinstance(source, Path):
+        instances = parser.AddModels(str(source))
+    else:
+        instances = parser.AddModelsFromString(source, "sdf")
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    by_name = {plant.GetModelInstanceName(i): i for i in instances}
+    top = model if model is not None else robot.name
+    universal: dict[str, list] = {}
+
+    def instance_of(scoped: str):
+        parts = scoped.split("::")
+        return by_name.get("::".join([top] + parts[:-1]), instances[0]), parts[-1]
+
+    for j in robot.joints:
+        base = j.name.split("::axis2")[0]
+        inst, short = instance_of(base)
+        try:
+            J = plant.GetJointByName(short, inst)
+        except RuntimeError:  # Drake files a joint under its child's model instance
+            J = plant.GetJointByName(short)
+        if j.type == "ball":
+            x, y, z, w = q[j.q_slice] / np.linalg.norm(q[j.q_slice])
+            J.set_angles(ctx, RollPitchYaw(RotationMatrix(Quaternion(w, x, y, z))).vector())
+        elif J.num_positions() == 2:
+            universal.setdefault(base, [J, [0.0, 0.0]])[1][1 if j.name.endswith("::axis2") else 0] = q[j.q_index]
+        elif j.type == "prismatic":
+            J.set_translation(ctx, q[j.q_index])
+        else:
+            J.set_angle(ctx, q[j.q_index])
+    for J, angles in universal.values():
+        J.set_angles(ctx, angles)
+    out = {}
+    for n in robot.frame_names:
+        if n == "world":
+            continue
+        inst, short = instance_of(n)
+        out[n] = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName(short, inst)).GetAsMatrix4()
+    return out
+
+
+class DrakeClosedLoops:
+    """Drake's view of a closed-loop MJCF (the closed-loop sweep and its benchmark).
+
+    Drake's MuJoCo parser turns each ``connect`` into a ball constraint of the
+    plant (Drake 1.51 ignores ``<weld>`` equalities, with a warning); a loop is
+    solved through ``InverseKinematics`` with ``AddMultibodyPlantConstraints``.
+    :meth:`assemble` fixes the held joints by equal bounds and solves from a
+    start (the plant's constraints only, no cost), with the feasibility
+    tolerance set to ``tol`` for SNOPT. Joints map by name: Drake makes an
+    MJCF ball a ``BallRpyJoint`` (roll-pitch-yaw q) and a free joint a
+    ``QuaternionFloatingJoint`` (``[qw qx qy qz x y z]``).
+    """
+
+    def __init__(self, path, robot):
+        import_peer("pydrake")
+        from pydrake.multibody.parsing import Parser
+        from pydrake.multibody.plant import MultibodyPlant
+
+        self.robot = robot
+        self.plant = plant = MultibodyPlant(0.0)
+        logging.getLogger("drake").setLevel(logging.ERROR)
+        try:
+            Parser(plant).AddModels(str(path))
+            plant.Finalize()
+        except RuntimeError as exc:
+            raise Unsupported(f"Drake cannot read {Path(path).name}: {exc}") from exc
+        self.starts = {}
+        for j in robot.joints:
+            try:
+                dj = plant.GetJointByName(j.name)
+            except RuntimeError as exc:
+                raise Unsupported(f"Drake's plant has no joint {j.name!r}") from exc
+            self.starts[j.name] = (dj.position_start(), dj.num_positions())
+        self.ball_constraints = plant.num_constraints()
+
+    def drake_q(self, q) -> np.ndarray:
+        from pydrake.common.eigen_geometry import Quaternion
+        from pydrake.math import RollPitchYaw, RotationMatrix
+
+        qd = np.zeros(self.plant.num_positions())
+        for j in self.robot.joints:
+            s, n = self.starts[j.name]
+            x = q[j.q_slice]
+            if j.type == "floating":
+                xd = [x[6], x[3], x[4], x[5], x[0], x[1], x[2]]
+            elif j.type == "ball":
+                w = np.array([x[3], x[0], x[1], x[2]]) / np.linalg.norm(x)
+                xd = RollPitchYaw(RotationMatrix(Quaternion(w))).vector()
+            else:
+                xd = x
+            qd[s:s + n] = xd
+        return qd
+
+    def our_q(self, qd) -> np.ndarray:
+        from pydrake.math import RollPitchYaw, RotationMatrix
+
+        q = np.zeros(self.robot.nq)
+        for j in self.robot.joints:
+            s, n = self.starts[j.name]
+            x = qd[s:s + n]
+            if j.type == "floating":
+                quat = np.array([x[1], x[2], x[3], x[0]])
+                q[j.q_slice] = np.concatenate([x[4:7], quat / np.linalg.norm(quat)])
+            elif j.type == "ball":
+                w = RotationMatrix(RollPitchYaw(x)).ToQuaternion().wxyz()
+                q[j.q_slice] = [w[1], w[2], w[3], w[0]]
+            else:
+                q[j.q_slice] = x
+        return q
+
+    def _program(self, hold, start_d, tol):
+        from pydrake.multibody.inverse_kinematics import AddMultibodyPlantConstraints, InverseKinematics
+
+        ik = InverseKinematics(self.plant)
+        prog = ik.get_mutable_prog()
+        bindings = AddMultibodyPlantConstraints(self.plant, ik.q(), prog, ik.context())
+        for name in hold:
+            s, n = self.starts[name]
+            prog.AddBoundingBoxConstraint(start_d[s:s + n], start_d[s:s + n], ik.q()[s:s + n])
+        return ik, prog, bindings
+
+    def violation(self, q) -> float:
+        """The largest violation of the constraints AddMultibodyPlantConstraints adds, at our q."""
+        ik, prog, bindings = self._program((), self.drake_q(q), 0.0)
+        qd = self.drake_q(q)
+        worst = 0.0
+        for b in bindings:
+            value = prog.EvalBinding(b, qd)
+            ev = b.evaluator()
+            v = np.maximum(ev.lower_bound() - value, 0) + np.maximum(value - ev.upper_bound(), 0)
+            worst = max(worst, float(np.abs(v).max(initial=0.0)))
+        return worst
+
+    def assemble(self, start, hold=(), *, tol: float = 1e-12):
+        """Solve the plant's constraints from our ``start (nq,)`` with the ``hold`` joints
+        fixed at their values there. Returns ``(q (nq,) ours, success, violation)``,
+        ``violation`` the largest of the plant's constraints at the solution."""
+        from pydrake.solvers import SnoptSolver, Solve, SolverOptions
+
+        start_d = self.drake_q(start)
+        ik, prog, bindings = self._program(tuple(hold), start_d, tol)
+        options = SolverOptions()
+        options.SetOption(SnoptSolver.id(), "Major feasibility tolerance", tol)
+        options.SetOption(SnoptSolver.id(), "Major optimality tolerance", tol)
+        result = Solve(prog, start_d, options)
+        qd = result.GetSolution(ik.q())
+        worst = 0.0
+        for b in bindings:
+            value = prog.EvalBinding(b, qd)
+            ev = b.evaluator()
+            v = np.maximum(ev.lower_bound() - value, 0) + np.maximum(value - ev.upper_bound(), 0)
+            worst = max(worst, float(np.abs(v).max(initial=0.0)))
+        return self.our_q(qd), bool(result.is_success()), worst
+
+    def body_poses(self, q, bodies) -> np.ndarray:
+        """``T_world_body (len(bodies), 4, 4)`` at our ``q``, Drake's plant forward kinematics."""
+        plant = self.plant
+        ctx = plant.CreateDefaultContext()
+        plant.SetPositions(ctx, self.drake_q(q))
+        return np.array([plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName(b)).GetAsMatrix4() for b in bodies])
