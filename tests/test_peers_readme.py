@@ -1,6 +1,7 @@
-"""The README's example adapter ("Checking your own kinematics library"), run exactly as printed.
+"""The example adapter of docs/adapters.md ("Checking your own kinematics library"), run exactly
+as printed (it moved there from the README).
 
-The code is cut out of README.md between its markers, written to ``my_fk.py``
+The code is cut out of docs/adapters.md between its markers, written to ``my_fk.py``
 and named by ``module:Class``, as a user would. Its reference is the other
 float64 systems: it must agree with finite-screw and Pinocchio within the
 float64 tolerances, and an error planted in it must make it the outlier.
@@ -16,15 +17,15 @@ import pytest
 
 from finite_screw.validation import harness
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "adapters.md"
 
 
 @pytest.fixture(scope="module")
 def my_fk(tmp_path_factory):
-    text = README.read_text()
+    text = PAGE.read_text()
     match = re.search(r"<!-- example-adapter:start -->\s*```python\n(.*?)```\s*<!-- example-adapter:end -->",
                       text, re.S)
-    assert match, "README.md lost its example adapter"
+    assert match, "docs/adapters.md lost its example adapter"
     code = match.group(1)
     assert 30 <= len(code.splitlines()) <= 60
     d = tmp_path_factory.mktemp("user")
