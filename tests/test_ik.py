@@ -202,9 +202,9 @@ def test_bad_input_raises_typed_errors():
         solve_ik(robot, "tool0", good, pos_tolerance=-1.0)
     with pytest.raises(InvalidInputError, match="robot"):
         solve_ik("ur5", "tool0", good)
+    # A floating base was refused before issue #23; it now moves through its chart and solves.
     floating = Robot.from_urdf(robots.urdf_path("ur5"), floating_base=True)
-    with pytest.raises(InvalidInputError, match="robot: IK supports"):
-        solve_ik(floating, "tool0", good)
+    assert solve_ik(floating, "tool0", good, restarts=2, seed=0).converged_any.all()
 
 
 # --------------------------------------------------------------------------
