@@ -52,7 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="finite-screw",
         description="Robot kinematics with finite screws, validated against "
-                    "Pinocchio and pytorch-kinematics.")
+                    "Pinocchio, pytorch-kinematics, MuJoCo and Drake.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     sub.add_parser("list", help="the registered robots: family, kind, end effector, nq")
@@ -111,6 +111,7 @@ BENCH_SUITES = {
     "peers": "bench_peers",             # every adapter's FK and Jacobian, side by side
     "second-order": "bench_second_order",  # J-dot, accelerations, Hessians vs Pinocchio
     "ik": "bench_ik",                   # batched IK vs pytorch-kinematics' PseudoInverseIK
+    "closed-loops": "bench_closed_loops",  # batched loop assembly vs Pinocchio's Newton loop, Drake's IK
 }
 
 
@@ -133,17 +134,17 @@ def _bench_modules() -> tuple[dict, dict]:
 
 
 def _cmd_list(args) -> int:
-    from . import robots
+    from . import registry
 
     import warnings
 
     rows = []
-    for name in robots.names(corpus=True):  # example-robot-data, then the corpus packages' robots
+    for name in registry.names(corpus=True):  # example-robot-data, then the corpus packages' robots
         try:
-            info = robots.info(name)
+            info = registry.info(name)
         except FileNotFoundError:  # a corpus package that is not installed (missing example-robot-data: the advice)
-            e = robots._entry(name)
-            if e.get("package", robots.ERD) == robots.ERD:
+            e = registry.entry(name)
+            if e.get("package", registry.ERD) == registry.ERD:
                 raise
             rows.append((name, e.get("format", "urdf"), e["family"], e["kind"], e["end_effector"] or "-", "-",
                          "(not installed)"))
@@ -151,7 +152,7 @@ def _cmd_list(args) -> int:
         try:
             with warnings.catch_warnings():  # how a URDF was read is not for a listing
                 warnings.simplefilter("ignore")
-                robot = robots.load(name)
+                robot = registry.load(name)
             nq, nv = str(robot.nq), str(robot.nv)
         except Exception as exc:  # e.g. example-robot-data's empty ur3.urdf
             nq, nv = "-", f"({type(exc).__name__})"
@@ -167,11 +168,11 @@ def _load_robot(spec: str):
     """A Robot and its registry end effector (None for a URDF path)."""
     from pathlib import Path
 
-    from . import Robot, robots
+    from . import Robot, registry
 
     if spec.endswith(".urdf") or Path(spec).is_file():
         return Robot.from_urdf(spec), None
-    return robots.load(spec), robots.end_effector(spec)
+    return registry.load(spec), registry.end_effector(spec)
 
 
 def _cmd_fk(args) -> int:
@@ -287,11 +288,6 @@ def _cmd_bench(args) -> int:
     return status
 
 
-#: The module each peer of ``validate --peers`` imports.
-_PEER_MODULES = {"pinocchio": "pinocchio", "pytorch-kinematics": "pytorch_kinematics", "mujoco": "mujoco",
-                 "drake": "pydrake"}
-
-
 def _missing_modules(args) -> list[str]:
     """The modules that ``args.command`` cannot run without and cannot find:
     ``validate`` needs matplotlib (for the report) and at least one of the
@@ -303,7 +299,9 @@ def _missing_modules(args) -> list[str]:
         return []
     missing = [] if importlib.util.find_spec("matplotlib") else ["matplotlib"]
     peers = [p.strip() for p in str(getattr(args, "peers", "")).split(",") if p.strip()]
-    built_in = [_PEER_MODULES[p] for p in peers if p in _PEER_MODULES]
+    from finite_screw.validation.adapters import PEER_MODULES  # the module each built-in peer imports
+
+    built_in = [PEER_MODULES[p] for p in peers if p in PEER_MODULES]
     if built_in and len(built_in) == len(peers) and not any(importlib.util.find_spec(m) for m in built_in):
         missing += built_in  # nothing installed to compare against
     return missing

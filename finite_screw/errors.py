@@ -88,3 +88,15 @@ class JointNotFoundError(NotFoundError):
 class RobotNotFoundError(NotFoundError):
     def __init__(self, name: str, known: Iterable[str]):
         super().__init__("robot", name, known)
+
+
+class SDFWarning(UserWarning):
+    """An SDF file that libsdformat reads leniently: read the same way, and said.
+
+    The message names the file, the element and its line (docs/sdf.md lists
+    the cases: an element newer than the file's declared version, a number
+    followed by stray characters where kinematics does not use it).
+    """
+
+
+__all__ += ["SDFWarning"]

@@ -144,8 +144,8 @@ def test_default_limits_mean_unlimited_and_world_model():
 BAD = {
     "malformed": ("<sdf version='1.9'><model name='m'>\n<link name='a'></model></sdf>", r"malformed XML.*line 2"),
     "root": ("<robot name='r'/>", r"root element must be <sdf>"),
-    "type": ("<sdf version='1.9'><model name='m'><link name='a'/><link name='b'/>\n<joint name='j' type='screw'>"
-             "<parent>a</parent><child>b</child></joint></model></sdf>", r"<string>:2: <joint name='j'>: unknown joint type 'screw'"),
+    "type": ("<sdf version='1.9'><model name='m'><link name='a'/><link name='b'/>\n<joint name='j' type='gearbox'>"
+             "<parent>a</parent><child>b</child></joint></model></sdf>", r"<string>:2: <joint name='j'>: unknown joint type 'gearbox'"),
     "frame": ("<sdf version='1.9'><model name='m'>\n<link name='a'><pose relative_to='nope'/></link></model></sdf>",
               r"<string>:2: <link name='a'>: frame 'nope' is not defined"),
     "zero_axis": ("<sdf version='1.9'><model name='m'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"

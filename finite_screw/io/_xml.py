@@ -163,3 +163,23 @@ def number(text: str, what: str, error, *, allow_inf: bool = False, limit: float
     if math.isfinite(value) and abs(value) > limit:
         raise error(f"{what}: {text!r} is above {limit:g} in magnitude (it would overflow the screw products)")
     return value
+
+
+_LEADING_NUMBER = re.compile(r"\s*[-+]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf(?:inity)?|nan)", re.I)
+
+
+def lenient_number(text: str, what: str, error) -> tuple[float, str]:
+    """``(value, rest)``: the number that starts ``text`` and what follows it.
+
+    libsdformat reads ``2.35"`` as 2.35 (a stream read stops at the first
+    character that is not part of the number); readers use this for values
+    kinematics does not use, and warn when ``rest`` is not empty. Text that
+    does not start with a number, or starts with NaN, raises ``error``.
+    """
+    match = _LEADING_NUMBER.match(text)
+    if match is None:
+        raise error(f"{what}: {text!r} is not a number")
+    value = float(match.group(0))
+    if math.isnan(value):
+        raise error(f"{what}: {text!r} is not a finite number")
+    return value, text[match.end():].strip()

@@ -5,7 +5,7 @@
 several) into the model layer's :class:`~finite_screw.model.KinematicTree`,
 on the hardened XML parser of ``finite_screw.io._xml``.
 
-Frames (SDFormat 1.7+ semantics):
+Frames (SDFormat 1.7+ semantics; docs/sdf.md has the rules by version):
 
 - ``<pose relative_to="F">x y z roll pitch yaw</pose>`` (``degrees="true"``
   and ``rotation_format="quat_xyzw"`` with 7 values also read); the
@@ -14,23 +14,35 @@ Frames (SDFormat 1.7+ semantics):
   ``attached_to``-less ``<frame>``'s is the enclosing model frame; a
   joint's is its child link; a ``<frame attached_to>``'s is that frame;
 - names inside a nested model are scoped ``inner::name``; ``__model__`` is
-  the enclosing model's frame; ``world`` is the world frame;
-- ``<axis><xyz expressed_in="F">``: the axis in the joint frame unless
-  ``expressed_in`` names another frame. Files older than 1.7 take the
-  older implicit rules: ``relative_to`` does not exist (a link's pose is in
-  the model frame, a joint's in its child link's) and
-  ``<use_parent_model_frame>true`` expresses the axis in the model frame.
+  the enclosing model's frame; ``world`` is the world frame; a partially
+  flattened name (``M1::L1``, a ``<frame name="M1::__model__">``) is an
+  ordinary name of the enclosing scope;
+- ``<axis><xyz>`` (default ``0 0 1``): SDFormat 1.4 in the parent model
+  frame; 1.5-1.6 in the joint frame, or the model frame with
+  ``<use_parent_model_frame>true``; 1.7+ in the joint frame unless
+  ``expressed_in`` names another frame.
 
-Joints: ``revolute`` (``<limit>`` lower/upper; SDFormat's default limits of
-``+-1e16`` mean unlimited; ``<velocity>`` and ``<effort>``, whose default
--1, as any negative value, means none), ``continuous``, ``prismatic``, ``fixed``,
+Leniency as libsdformat's, each case with an :class:`~finite_screw.errors.SDFWarning`
+naming the file, element and line: an element newer than the declared version
+(``relative_to`` or ``expressed_in`` before 1.7, ``screw_thread_pitch``
+before 1.10) is read by the newest rules, as libsdformat upgrades every
+file; a ``<velocity>`` or ``<effort>`` whose number is followed by stray
+characters is read as the number. Numbers kinematics uses (poses, axes,
+position limits, pitches) stay strict.
+
+Joints: ``revolute`` (``<limit>`` lower/upper; limits at or beyond ``+-1e16``
+(SDFormat's defaults, Gazebo's +-DBL_MAX) mean unlimited; ``<velocity>`` and
+``<effort>``, whose default -1, as any negative value, means none),
+``continuous``, ``prismatic``, ``fixed``, ``screw`` (the screw kind:
+``<screw_thread_pitch>`` in m/rev, or the older ``<thread_pitch>`` in rad/m
+with Gazebo-classic's sign, read as Drake reads them; docs/sdf.md),
 ``ball`` (the ball kind: ``q = [qx qy qz qw]`` turns the child about the
 joint frame's origin, in the joint frame's axes; a hidden node
 ``<child>/<name>`` carries the joint frame when its axes are not the
 child link's) and
 ``universal`` / ``revolute2`` (two revolute joints: ``<name>`` about
 ``<axis>``, then ``<name>::axis2`` about ``<axis2>``, with a hidden node
-``<child>/<name>`` between them). Other types (``screw``, ``gearbox``) and
+``<child>/<name>`` between them). Other types (``gearbox``) and
 ``<include>`` (model URIs need resolving) are refused.
 
 The tree's root is ``world``; a link that no joint moves is welded to the
@@ -46,27 +58,29 @@ from __future__ import annotations
 
 import math
 import os
+import sys
+import warnings
 import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from ..errors import SDFError
+from ..errors import SDFError, SDFWarning
 from ..model import Joint, KinematicTree
+from ..rotations import matrix_from_quaternion, rpy_to_matrix
 from . import _xml
 
 __all__ = ["parse_sdf"]
 
-_TYPES = ("revolute", "continuous", "prismatic", "fixed", "ball", "universal", "revolute2")
-_UNLIMITED = 1e16  # SDFormat's default limits
+_TYPES = ("revolute", "continuous", "prismatic", "fixed", "ball", "universal", "revolute2", "screw")
+#: Limits at or beyond this magnitude mean none: SDFormat's default limits are
+#: +-1e16, and Gazebo writes +-DBL_MAX (1.79769e+308) for "no limit".
+_UNLIMITED = 1e16
 _X = np.array([1.0, 0.0, 0.0])
 _X.setflags(write=False)
-
-
-def _rpy(r, p, y) -> np.ndarray:
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+_Z = np.array([0.0, 0.0, 1.0])  # SDFormat's default <xyz> (URDF's is 1 0 0)
+_Z.setflags(write=False)
+#: SDFormat's default screw_thread_pitch: 1 m per revolution, right-handed (libsdformat, Drake).
+_DEFAULT_SCREW_THREAD_PITCH = 1.0
 
 
 def _inv(T: np.ndarray) -> np.ndarray:
@@ -79,6 +93,7 @@ def _inv(T: np.ndarray) -> np.ndarray:
 class _Reader:
     def __init__(self, label: str, version: tuple[int, int]):
         self.label = label
+        self.version = version
         self.modern = version >= (1, 7)
         # frame name -> (element, relative_to name or None, X_relative_frame, kind)
         self.frames: dict[str, tuple] = {"world": (None, None, np.eye(4), "world")}
@@ -90,14 +105,28 @@ class _Reader:
     def error(self, element, message) -> SDFError:
         return SDFError(f"{_xml.where(element, self.label)}: {message}")
 
+    def warn(self, element, message) -> None:
+        # Point the warning at the first caller outside this module (the message names the file's line).
+        frame, level = sys._getframe(0), 1
+        while frame is not None and frame.f_code.co_filename == __file__:
+            frame, level = frame.f_back, level + 1
+        warnings.warn(SDFWarning(f"{_xml.where(element, self.label)}: {message}"), stacklevel=level)
+
+    def newer(self, element, what: str, since: tuple[int, int]) -> None:
+        """libsdformat upgrades every file to its newest version, so an element
+        newer than the declared version is read by the newest rules: said here."""
+        if self.version < since:
+            self.warn(element, f"{what} needs SDFormat {since[0]}.{since[1]} or later (the file declares "
+                               f"{self.version[0]}.{self.version[1]}); read by the newest rules, as libsdformat does")
+
     def pose(self, element: ET.Element, scope: str, default_parent: str):
         """``(relative_to frame, X)`` of an element's ``<pose>``."""
         p = element.find("pose")
         if p is None:
             return default_parent, np.eye(4)
         rel = p.get("relative_to")
-        if rel and not self.modern:
-            raise self.error(p, "relative_to needs SDFormat 1.7 or later")
+        if rel:
+            self.newer(p, "relative_to", (1, 7))
         text = (p.text or "").strip() or "0 0 0 0 0 0"
         fmt = p.get("rotation_format", "euler_rpy")
         what = f"{_xml.where(p, self.label)}"
@@ -108,14 +137,11 @@ class _Reader:
             n = np.linalg.norm(q)
             if n < 1e-12:
                 raise self.error(p, f"the quaternion of {text!r} is zero")
-            x, y, z, w = q / n
-            T[:3, :3] = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+            T[:3, :3] = matrix_from_quaternion([q[3], q[0], q[1], q[2]])  # xyzw -> wxyz
         elif fmt == "euler_rpy":
             v = _xml.floats(text, 6, what, SDFError)
             angles = np.radians(v[3:]) if p.get("degrees") == "true" else v[3:]
-            T[:3, :3] = _rpy(*angles)
+            T[:3, :3] = rpy_to_matrix(*angles)
         else:
             raise self.error(p, f"unknown rotation_format {fmt!r}")
         T[:3, 3] = v[:3]
@@ -218,34 +244,88 @@ class _Reader:
         return records
 
     def axis(self, el, tag: str, scope: str, me: str, joint_frame: str) -> tuple[np.ndarray, ET.Element]:
+        """The world direction of a joint's ``<axis>`` (or ``<axis2>``), by the
+        file's version (docs/sdf.md): 1.4 in the parent model frame; 1.5-1.6 in
+        the joint frame unless ``use_parent_model_frame``; 1.7+ ``expressed_in``
+        (default the joint frame). ``<xyz>`` defaults to ``0 0 1``."""
         a = el.find(tag)
-        if a is None or a.find("xyz") is None:
-            raise self.error(el, f"a {el.get('type')} joint needs <{tag}><xyz>")
+        if a is None:
+            raise self.error(el, f"a {el.get('type')} joint needs <{tag}>")
         xyz = a.find("xyz")
-        v = _xml.floats((xyz.text or "").strip(), 3, _xml.where(xyz, self.label), SDFError)
+        if xyz is None:
+            v, where_el = _Z, a
+        else:
+            v = _xml.floats((xyz.text or "").strip(), 3, _xml.where(xyz, self.label), SDFError)
+            where_el = xyz
         n = np.linalg.norm(v)
         if n < 1e-12:
             raise self.error(xyz, f"the axis {xyz.text!r} is zero")
-        if self.modern:
-            frame = self.scoped(scope, xyz.get("expressed_in"), xyz) if xyz.get("expressed_in") else joint_frame
+        upm = a.find("use_parent_model_frame")
+        expressed = xyz.get("expressed_in") if xyz is not None else None
+        if expressed:
+            self.newer(xyz, "expressed_in", (1, 7))
+            frame = self.scoped(scope, expressed, xyz)
+        elif self.modern:
+            if upm is not None:
+                self.warn(upm, "use_parent_model_frame was removed in SDFormat 1.7 (use expressed_in); ignored, "
+                               "as libsdformat does")
+            frame = joint_frame
+        elif upm is not None:
+            self.newer(upm, "use_parent_model_frame", (1, 5))
+            frame = me if (upm.text or "").strip() in ("true", "1") else joint_frame
         else:
-            upm = a.find("use_parent_model_frame")
-            frame = me if upm is not None and (upm.text or "").strip() in ("true", "1") else joint_frame
-        return self.world_pose(frame, xyz)[:3, :3] @ (v / n), a
+            # 1.4: "the joint axis specified in the parent model frame" (its 1.5 converter adds
+            # use_parent_model_frame=true); 1.5-1.6: the joint frame.
+            frame = me if self.version < (1, 5) else joint_frame
+        return self.world_pose(frame, where_el)[:3, :3] @ (v / n), a
 
     def limits(self, axis_el) -> tuple[float, float, float | None, float | None]:
-        """``(lower, upper, velocity, effort)`` of an axis' ``<limit>``."""
+        """``(lower, upper, velocity, effort)`` of an axis' ``<limit>``.
+
+        Position limits at or beyond +-1e16 (DBL_MAX included) mean none; NaN
+        and stray characters there are refused. Velocity and effort, which
+        kinematics does not use, are read as libsdformat reads them: the
+        leading number, with a warning when characters follow it."""
         lim = axis_el.find("limit")
 
-        def value(tag):
-            e = lim.find(tag) if lim is not None else None
-            return None if e is None else _xml.number((e.text or "").strip(), _xml.where(e, self.label), SDFError,
-                                                      allow_inf=True)
+        def element(tag):
+            return lim.find(tag) if lim is not None else None
 
-        lo, hi, velocity, effort = (value(tag) for tag in ("lower", "upper", "velocity", "effort"))
+        def position(tag):
+            e = element(tag)
+            return None if e is None else _xml.number((e.text or "").strip(), _xml.where(e, self.label), SDFError,
+                                                      allow_inf=True, limit=math.inf)
+
+        def rate(tag):
+            e = element(tag)
+            if e is None:
+                return None
+            value, rest = _xml.lenient_number((e.text or "").strip(), _xml.where(e, self.label), SDFError)
+            if rest:
+                self.warn(e, f"{e.text.strip()!r}: read as {value!r}, ignoring {rest!r} (as libsdformat does)")
+            return value if 0 <= value < math.inf else None  # SDFormat's -1 (any negative) means none
+
+        lo, hi = position("lower"), position("upper")
         finite = lambda v: v is not None and abs(v) < _UNLIMITED  # noqa: E731
-        rate = lambda v: v if v is not None and 0 <= v < math.inf else None  # noqa: E731
-        return (lo if finite(lo) else -math.inf, hi if finite(hi) else math.inf, rate(velocity), rate(effort))
+        return (lo if finite(lo) else -math.inf, hi if finite(hi) else math.inf, rate("velocity"), rate("effort"))
+
+    def pitch(self, el) -> float:
+        """A screw joint's translation per radian (m/rad; docs/sdf.md), as Drake
+        reads it through libsdformat: ``<screw_thread_pitch>`` (1.10+, metres per
+        revolution, right-handed) / 2 pi; else the older ``<thread_pitch>``
+        (radians per metre, Gazebo-classic's sign: positive is left-handed) as
+        -1 / thread_pitch; else the default 1 m/rev."""
+        new, old = el.find("screw_thread_pitch"), el.find("thread_pitch")
+        if new is not None:
+            self.newer(new, "screw_thread_pitch", (1, 10))
+            per_rev = _xml.number((new.text or "").strip(), _xml.where(new, self.label), SDFError)
+            return per_rev / (2 * math.pi)
+        if old is not None:
+            rad_per_m = _xml.number((old.text or "").strip(), _xml.where(old, self.label), SDFError)
+            if rad_per_m == 0:
+                raise self.error(old, "a thread_pitch of 0 rad/m is an infinite translation per turn")
+            return -1.0 / rad_per_m
+        return _DEFAULT_SCREW_THREAD_PITCH / (2 * math.pi)
 
 
 def _source(source):
@@ -367,9 +447,10 @@ def parse_sdf(source: str | bytes | os.PathLike, model: str | None = None) -> Ki
                     a_world, a_el = r.axis(el, tag, scope, me, jname)
                     a_child = T_child[:3, :3].T @ a_world
                     lo, hi, velocity, effort = r.limits(a_el) \
-                        if jtype in ("revolute", "prismatic", "revolute2", "universal") else (-math.inf, math.inf, None, None)
-                    kind = "prismatic" if jtype == "prismatic" else ("revolute" if math.isfinite(lo) or
-                                                                     math.isfinite(hi) else "continuous")
+                        if jtype in ("revolute", "prismatic", "revolute2", "universal", "screw") \
+                        else (-math.inf, math.inf, None, None)
+                    kind = jtype if jtype in ("prismatic", "screw") else ("revolute" if math.isfinite(lo) or
+                                                                          math.isfinite(hi) else "continuous")
                     last = k == len(axes) - 1
                     node = link if last else f"{link}/{jname}"
                     name = jname if k == 0 else f"{jname}::axis2"
@@ -377,7 +458,7 @@ def parse_sdf(source: str | bytes | os.PathLike, model: str | None = None) -> Ki
                     if not last:
                         roles[node] = "hidden"
                     joints.append(Joint(name, kind, up, node, frozen(prev), frozen(a_child), lo, hi, velocity, effort,
-                                        None, point=frozen(point)))
+                                        None, point=frozen(point), pitch=r.pitch(el) if kind == "screw" else 0.0))
                     up, prev = node, np.eye(4)
         stack.extend(reversed(children.get(link, [])))
     if len(done) - 1 < len(r.links):

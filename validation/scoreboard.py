@@ -1,0 +1,352 @@
+"""The scoreboard: every installed kinematics library, its agreement and its speed, in one table.
+
+    finite-screw validate --robots all --configs 200 --peers all --jobs 2 --out results/scoreboard
+    python -m finite_screw.validation.scoreboard --out results [--sweep results/scoreboard]
+
+Reads the all-peers sweep's ``agreement.json`` (``--sweep``, default
+``OUT/scoreboard``) and writes ``OUT/scoreboard.md``, ``OUT/scoreboard.json`` and
+``OUT/scoreboard.png`` atomically. Per library (docs/peers.md describes each):
+
+- its version, the formats it reads, its Jacobian references (or "FK only"),
+  whether it follows mimic joints, its tolerance class;
+- the registry's URDFs it loaded out of those the sweep tried, and how many of those
+  agree with the majority (no record names it the outlier, ``compare.attribute_outliers``);
+- its worst FK (position, rotation) and Jacobian errors against finite-screw (and
+  finite-screw's own against Pinocchio);
+- every load failure, skip and disagreement, with its reason, and for a fault of the
+  library the minimal file and the probe test that pin it (:data:`KNOWN_DEFECTS`);
+- the speed of its fastest FK path on panda, at batch 1 and batch 1000, through its
+  own loops (``native_loops``, validation/adapters/base.py) and its adapter, measured
+  here in the same process as finite-screw's and Pinocchio's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import re
+import statistics
+import sys
+import time
+import warnings
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from ._io import write_text_atomic
+
+__all__ = ["DISTRIBUTIONS", "KNOWN_DEFECTS", "board", "speed", "render", "main"]
+
+#: The distribution that carries each system (its version in the table).
+DISTRIBUTIONS = {"finite-screw": "finite-screw", "pinocchio": "pin", "pytorch-kinematics": "pytorch_kinematics",
+                 "mujoco": "mujoco", "drake": "drake", "pybullet": "pybullet",
+                 "roboticstoolbox": "roboticstoolbox-python", "kinpy": "kinpy", "ikpy": "ikpy",
+                 "yourdfpy": "yourdfpy", "urchin": "urchin", "pytransform3d": "pytransform3d",
+                 "mjx": "mujoco-mjx"}
+
+#: A library's known faults: which of its disagreements or load failures they explain
+#: (``match``: a regular expression on ``"quantity worst_frame worst_regime"`` or on
+#: the load error), why, and the minimal file and probe test that show it.
+KNOWN_DEFECTS = {
+    "yourdfpy": [
+        {"match": r"^fk_", "reason": "trimesh's SceneGraph.update keeps a joint's old matrix when "
+         "ptp(new - old) < 1e-8, so a joint that moves less than ~1e-8 rad (or m) from the previous "
+         "configuration keeps its old pose (the sampler's half-turn rows differ by 1e-9)",
+         "file": "robots/probes/one_hinge.urdf",
+         "probe": "tests/test_peers_yourdfpy.py::test_a_joint_move_under_1e_8_is_dropped_by_the_scene_graph"},
+    ],
+}
+
+#: Library pitfalls pinned by probes that the corpus does not hit (listed under the table).
+PITFALLS = {
+    "pybullet": ("getLinkState's URDF link frame (indices 4, 5) is rounded to float32",
+                 "robots/probes/one_hinge.urdf", "tests/test_peers_pybullet.py"),
+    "kinpy": ("a joint without <axis> turns about z (URDF: x)", "robots/probes/no_axis.urdf",
+              "tests/test_peers_kinpy.py"),
+    "yourdfpy": ("a follower of a follower gets 0 + offset; prismatic axes are not normalised; "
+                 "a floating joint cannot be set", "robots/probes/mimic_chain.urdf, robots/probes/prismatic_axis_2.urdf",
+                 "tests/test_peers_yourdfpy.py"),
+    "urchin": ("a follower of a follower loses its motion and offset; planar joints are two "
+               "translations", "robots/probes/mimic_chain.urdf", "tests/test_peers_urchin.py"),
+    "pytransform3d": ("set_joint clips to the limits (documented)", "robots/probes/one_hinge.urdf",
+                      "tests/test_peers_pytransform3d.py"),
+    "ikpy": ("serial chains only; the default root is 'base_link'", "robots/probes/one_hinge.urdf",
+             "tests/test_peers_ikpy.py"),
+    "mjx": ("float32 unless jax_enable_x64 is set first", "robots/probes/one_hinge.urdf",
+            "tests/test_peers_mjx.py"),
+    "roboticstoolbox": ("jacob0 has one column per joint on the link's path", "robots/probes/mimic_chain.urdf",
+                        "tests/test_peers_roboticstoolbox.py"),
+}
+
+SPEED_ROBOT = "panda"
+BATCHES = (1, 1000)
+
+
+def _version(system: str) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(DISTRIBUTIONS.get(system, system))
+    except PackageNotFoundError:
+        return "not installed"
+
+
+def _attribute(system: str, text: str) -> dict | None:
+    for d in KNOWN_DEFECTS.get(system, []):
+        if re.search(d["match"], text):
+            return d
+    return None
+
+
+def board(data: dict) -> list[dict]:
+    """One row per system of an ``agreement.json``: what it loaded, agreed on, its worst
+    errors against finite-screw, and its attributed failures, skips and disagreements."""
+    from .adapters import adapter_class
+
+    env, records = data.get("environment", {}), data.get("records", [])
+    systems = env.get("systems") or sorted({r["a"] for r in records} | {r["b"] for r in records})
+    robots = sorted({r["robot"] for r in records} | {f["robot"] for f in data.get("load_failures", [])}
+                    | {s["robot"] for s in data.get("skipped", [])})
+    rows = []
+    for system in systems:
+        try:
+            cls = adapter_class(system)
+        except ImportError:
+            cls = None
+        mine = [r for r in records if system in (r["a"], r["b"])]
+        compared = {r["robot"] for r in mine}
+        failures = [f for f in data.get("load_failures", []) if f["system"] == system]
+        skips = [s for s in data.get("skipped", []) if s["system"] == system]
+        outliers = [r for r in mine if r.get("outlier") == system]
+        against = "pinocchio" if system == "finite-screw" else "finite-screw"
+        vs = [r for r in mine if {r["a"], r["b"]} == {system, against}]
+
+        def worst(prefix):
+            errs = [float(r["max_error"]) for r in vs if r["quantity"].startswith(prefix)]
+            return max(errs) if errs else None
+
+        disagreements = []
+        for r in outliers:
+            text = f"{r['quantity']} {r.get('worst_frame')} {r.get('worst_regime')}"
+            disagreements.append({"robot": r["robot"], "mimic": r.get("mimic"), "pair": f"{r['a']}-{r['b']}",
+                                  "quantity": r["quantity"], "max_error": r["max_error"],
+                                  "worst_frame": r.get("worst_frame"), "worst_regime": r.get("worst_regime"),
+                                  "attribution": _attribute(system, text)})
+        rows.append({
+            "system": system, "version": _version(system),
+            "formats": list(getattr(cls, "formats", ())) if cls else [],
+            "references": list(getattr(cls, "references", ())) if cls else [],
+            "follows_mimic": bool(getattr(cls, "follows_mimic", False)) if cls else None,
+            "tolerance_class": getattr(cls, "tolerance_class", "float64") if cls else None,
+            "robots_tried": len(robots), "robots_loaded": len(compared),
+            "robots_agreeing": len(compared - {r["robot"] for r in outliers}),
+            "worst_against": against, "worst_fk_position": worst("fk_position"),
+            "worst_fk_rotation": worst("fk_rotation"), "worst_jacobian": worst("jacobian"),
+            "load_failures": [{**f, "attribution": _attribute(system, f.get("error", ""))} for f in failures],
+            "skips": skips, "disagreements": disagreements,
+        })
+    return rows
+
+
+# ---------------------------------------------------------------------- speed
+
+
+def _time(loop, P, repeats: int) -> float:
+    loop(P)  # untimed: first-call costs (a JIT's compile, caches)
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        loop(P)
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def speed(systems, robot: str = SPEED_ROBOT, batches=BATCHES, repeats: int = 5) -> dict:
+    """``{system: {batch: {"label", "s_per_batch"}}}``: each system's fastest FK path on
+    ``robot`` (its native loops and its adapter's ``fk`` of every common frame), timed
+    here one after the other on the same configurations (the harness's sampler, seed 0).
+    A system that does not load is absent, with its reason under ``"_notes"``."""
+    from finite_screw import registry
+
+    from .adapters import load_adapter
+    from .sampling import sample
+
+    path = registry.model_path(robot)
+    fs = load_adapter("finite-screw", path, mimic=False)
+    Q = sample(fs.joint_types, fs.lower, fs.upper, max(batches), 0).Q
+    adapters, notes = {}, []
+    for system in systems:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                adapters[system] = fs if system == "finite-screw" else load_adapter(
+                    system, path, mimic=False, joint_names=list(fs.joint_names))
+        except Exception as exc:
+            notes.append(f"{system}: not timed ({type(exc).__name__}: {' '.join(str(exc).split())[:160]})")
+    frames = [f for f in fs.frame_names if all(f in a.frame_names for a in adapters.values())]
+    ee = registry.end_effector(robot) or frames[-1]
+    out = {}
+    for system, ad in adapters.items():
+        loops = {f"{system} (adapter fk, {len(frames)} frames)": (lambda Q: Q, lambda P, ad=ad: ad.fk(P, frames))}
+        try:
+            for (label, quantity), pair in ad.native_loops(frames, ee).items():
+                if quantity == "fk":
+                    loops[label] = pair
+        except Exception as exc:
+            notes.append(f"{system}: no native loop ({type(exc).__name__}: {exc})")
+        best = {}
+        for label, (prepare, loop) in loops.items():
+            for batch in batches:
+                try:
+                    P = prepare(np.ascontiguousarray(Q[:batch]))
+                    t = _time(loop, P, repeats if batch < 100 else max(1, repeats // 2))
+                except Exception as exc:
+                    notes.append(f"{system}: {label} at batch {batch} raised {type(exc).__name__}: {exc}")
+                    continue
+                if batch not in best or t < best[batch]["s_per_batch"]:
+                    best[batch] = {"label": label, "s_per_batch": t}
+        out[system] = best
+    out["_notes"] = notes
+    out["_robot"] = robot
+    out["_frames"] = len(frames)
+    return out
+
+
+# ---------------------------------------------------------------------- report
+
+
+def _e(x) -> str:
+    return "-" if x is None else f"{float(x):.1e}"
+
+
+def _t(x) -> str:
+    if x is None:
+        return "-"
+    return f"{x * 1e6:.1f} µs" if x < 1e-3 else (f"{x * 1e3:.1f} ms" if x < 1 else f"{x:.2f} s")
+
+
+def render(rows: list[dict], times: dict, env: dict, sweep_env: dict) -> str:
+    fs = times.get("finite-screw", {})
+    pin = times.get("pinocchio", {})
+    lines = ["# Scoreboard: every installed kinematics library against the others", "",
+             f"Made by `python -m finite_screw.validation.scoreboard` on {env['date_utc']} "
+             f"({env['machine']}; Python {env['python']}, numpy {env['numpy']}).",
+             f"Agreement: `{sweep_env.get('command', 'finite-screw validate')}` "
+             f"({sweep_env.get('date_utc', '?')[:19]}, {sweep_env.get('configs_per_robot', '?')} configurations "
+             f"per robot, seed {sweep_env.get('seed', '?')}, {sweep_env.get('runtime_s', '?')} s, "
+             f"{sweep_env.get('execution', '')}). Conventions and pitfalls of each library: "
+             "[docs/peers.md](../docs/peers.md); the figure: [scoreboard.png](scoreboard.png).", "",
+             "## The table", "",
+             "A robot *agrees* when no record of it names the library the outlier (the majority vote of "
+             "`compare.attribute_outliers`). Worst errors are against finite-screw (finite-screw's against "
+             "Pinocchio), over every robot, frame, configuration and reference it reports. "
+             f"FK speed: the fastest of the library's own FK loops and its adapter, on {times.get('_robot')} "
+             f"({times.get('_frames')} frames), per batch; ratios are to finite-screw's and Pinocchio's "
+             "fastest path in the same run (> 1: the library is slower).", "",
+             "| library | version | formats | Jacobians | mimic | tolerance | URDFs loaded | agreeing | "
+             "worst FK pos (m) | worst FK rot (rad) | worst Jacobian | FK batch 1 | vs fs / pin | "
+             "FK batch 1000 | vs fs / pin |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        t = times.get(r["system"], {})
+        cells = []
+        for b in BATCHES:
+            x = t.get(b, {}).get("s_per_batch")
+            f, p = fs.get(b, {}).get("s_per_batch"), pin.get(b, {}).get("s_per_batch")
+            ratio = (f"{x / f:.2g} / {x / p:.2g}" if x and f and p else "-")
+            cells += [_t(x), ratio]
+        lines.append(f"| {r['system']} | {r['version']} | {', '.join(r['formats'])} | "
+                     f"{', '.join(r['references']) if r['references'] else 'FK only'} | "
+                     f"{'follows' if r['follows_mimic'] else 'no'} | {r['tolerance_class']} | "
+                     f"{r['robots_loaded']}/{r['robots_tried']} | {r['robots_agreeing']}/{r['robots_loaded']} | "
+                     f"{_e(r['worst_fk_position'])} | {_e(r['worst_fk_rotation'])} | {_e(r['worst_jacobian'])} | "
+                     + " | ".join(cells) + " |")
+    lines += ["", "## FK paths timed", "", "| library | batch | fastest path | time per batch |", "|---|---|---|---|"]
+    for r in rows:
+        for b in BATCHES:
+            x = times.get(r["system"], {}).get(b)
+            if x:
+                lines.append(f"| {r['system']} | {b} | {x['label']} | {_t(x['s_per_batch'])} |")
+    lines += ["", "## Disagreements", ""]
+    any_dis = False
+    for r in rows:
+        for d in r["disagreements"]:
+            any_dis = True
+            a = d["attribution"]
+            why = (f"{a['reason']}; minimal file `{a['file']}`, probe `{a['probe']}`" if a
+                   else "**not attributed**")
+            lines.append(f"- **{r['system']}** on {d['robot']} ({d['mimic']}), {d['quantity']}: "
+                         f"{float(d['max_error']):.1e} at {d['worst_frame']} ({d['worst_regime']}): {why}.")
+    if not any_dis:
+        lines.append("None: every library agrees with the majority on every robot it loaded.")
+    lines += ["", "## Load failures and skips", ""]
+    any_fail = False
+    for r in rows:
+        for f in r["load_failures"]:
+            any_fail = True
+            a = f["attribution"]
+            lines.append(f"- **{r['system']}** failed to load {f['robot']} ({f.get('mimic')}): `{f['error']}`"
+                         + (f" ({a['reason']}; `{a['file']}`, `{a['probe']}`)" if a else ""))
+        reasons = {}
+        for s in r["skips"]:
+            reasons.setdefault(s["reason"], []).append(f"{s['robot']} ({s.get('mimic')})")
+        for reason, where in reasons.items():
+            any_fail = True
+            lines.append(f"- **{r['system']}** skipped {len(where)}: {', '.join(where[:6])}"
+                         f"{' ...' if len(where) > 6 else ''}: {reason}")
+    if not any_fail:
+        lines.append("None.")
+    lines += ["", "## Pitfalls pinned by probes (not hit by this corpus, or handled by the adapter)", "",
+              "| library | pitfall | minimal file | probes |", "|---|---|---|---|"]
+    for system, (what, file, probe) in PITFALLS.items():
+        lines.append(f"| {system} | {what} | `{file}` | `{probe}` |")
+    if times.get("_notes"):
+        lines += ["", "## Notes", ""] + [f"- {n}" for n in times["_notes"]]
+    lines += ["", "## Environment", "", f"- machine: {env['machine']}", f"- date (UTC): {env['date_utc']}",
+              "- versions: " + ", ".join(f"{r['system']} {r['version']}" for r in rows), ""]
+    return "\n".join(lines)
+
+
+def write(out, sweep=None, repeats: int = 5) -> dict:
+    from .plots import write_scoreboard_figure
+
+    out = Path(out)
+    sweep = Path(sweep) if sweep else out / "scoreboard"
+    data = json.loads((sweep / "agreement.json").read_text())
+    rows = board(data)
+    times = speed([r["system"] for r in rows], repeats=repeats)
+    env = {"date_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+           "machine": f"{platform.platform()}, {platform.processor() or platform.machine()}",
+           "python": platform.python_version(), "numpy": np.__version__}
+    result = {"environment": env, "sweep_environment": data.get("environment", {}), "rows": rows,
+              "speed": {k: ({str(b): v for b, v in t.items()} if isinstance(t, dict) else t)
+                        for k, t in times.items()}}
+    write_text_atomic(out / "scoreboard.json", json.dumps(result, indent=1, default=str))
+    write_text_atomic(out / "scoreboard.md", render(rows, times, env, data.get("environment", {})))
+    write_scoreboard_figure(result, out / "scoreboard.png")
+    return result
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m finite_screw.validation.scoreboard", description=__doc__.splitlines()[0])
+    p.add_argument("--out", default="results", help="folder of scoreboard.{md,json,png}")
+    p.add_argument("--sweep", default=None, help="folder of the all-peers sweep's agreement.json "
+                                                 "(default OUT/scoreboard)")
+    p.add_argument("--repeats", type=int, default=5, help="timed repeats at batch 1 (half at batch 1000)")
+    args = p.parse_args(argv)
+    try:
+        result = write(args.out, args.sweep, args.repeats)
+    except FileNotFoundError as exc:
+        print(f"scoreboard: no sweep to read ({exc}); run finite-screw validate --peers all first",
+              file=sys.stderr)
+        return 2
+    bad = [d for r in result["rows"] for d in r["disagreements"] if not d["attribution"]]
+    print(f"scoreboard: {len(result['rows'])} systems -> {Path(args.out) / 'scoreboard.md'}"
+          + (f"; {len(bad)} disagreement(s) not attributed" if bad else ""))
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
