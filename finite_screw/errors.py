@@ -100,3 +100,11 @@ class SDFWarning(UserWarning):
 
 
 __all__ += ["SDFWarning"]
+
+
+class MJCFWarning(UserWarning):
+    """An MJCF element that kinematics leaves out, said with its file and line
+    (an ``<equality>`` of a kind no closure records: ``tendon``, ``flex``, ``distance``)."""
+
+
+__all__ += ["MJCFWarning"]

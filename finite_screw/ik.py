@@ -374,12 +374,16 @@ def _check_options(max_iterations, pos_tolerance, rot_tolerance, damping, lm_dam
 
 def _closure_function(robot, closures):
     """``closures`` as ``q (B, nq) -> (c (B, m), dc/dv (B, m, nv))``: a callable
-    as given, or closure records through :mod:`finite_screw.closures`."""
-    if closures is None or callable(closures):
+    as given, or closure records through :mod:`finite_screw.closures`;
+    ``None``: the robot's own (``robot.closures``), so a mechanism stays closed
+    unless the caller passes ``closures=()``."""
+    if callable(closures):
         return closures
+    records = list(robot.closures if closures is None else closures)
+    if not records:
+        return None
     from .closures import closure_jacobian, closure_residual
 
-    records = list(closures)
     return lambda q: (closure_residual(robot, records, q), closure_jacobian(robot, records, q))
 
 
@@ -468,7 +472,7 @@ def solve_ik(robot: Robot, frame, target, *, q_init=None, restarts: int = 8, max
     limits (``[-pi, pi]`` where unbounded), floating, planar and ball joints
     at ``robot.neutral``. ``fixed``: joint names whose entries keep their
     start values exactly (bitwise). ``closures``: closure records
-    (:mod:`finite_screw.closures`) or a callable ``q (B, nq) -> (c (B, m),
+    (:mod:`finite_screw.closures`; default: the robot's own) or a callable ``q (B, nq) -> (c (B, m),
     dc/dv (B, m, nv))``: hard rows every iterate keeps within
     ``closure_tolerance`` (module docstring). ``limits_first``: a joint at
     a bound that the step would push further out is dropped and the step

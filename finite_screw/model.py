@@ -191,6 +191,11 @@ class KinematicTree:
     joints: tuple[Joint, ...]
     root: str
     roles: dict = field(default_factory=dict)
+    #: Loop closures the file states beyond the spanning tree
+    #: (``finite_screw.closures.Closure`` records, on link names) and the
+    #: joints it drives (MJCF ``<actuator>``); docs/mechanisms.md.
+    closures: tuple = ()
+    actuated: tuple = ()
     _by_name: dict = field(init=False, repr=False)
     _children: dict = field(init=False, repr=False)
     _parent: dict = field(init=False, repr=False)
@@ -310,6 +315,9 @@ class Model:
     neutral: np.ndarray
     mimic: dict
     tree: KinematicTree | None = None
+    #: The closures (``finite_screw.closures.Closure``) and actuated joint names.
+    closures: tuple = ()
+    actuated: tuple = ()
 
     def __post_init__(self):
         # The name -> index table of frame_index, built once here: a frozen
@@ -504,7 +512,8 @@ def build_model(tree: KinematicTree, *, mimic: bool = True, floating_base: bool 
         name=tree.name, source=where, root=tree.root, node_names=tuple(order),
         joint_name=tuple(joint_name), frame_names=tuple(order[i] for i in frame_node),
         frame_roles=tuple(roles[i] for i in frame_node), joints=tuple(joints), nq=widths["nq"],
-        nv=widths["nv"], mimic=dict(leaders), tree=tree, **arrays,
+        nv=widths["nv"], mimic=dict(leaders), tree=tree, closures=tuple(tree.closures),
+        actuated=tuple(tree.actuated), **arrays,
     )
 
 

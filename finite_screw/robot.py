@@ -17,6 +17,7 @@ makes the Jacobian columns.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import numpy as np
@@ -92,9 +93,16 @@ class Robot:
     @classmethod
     def from_mjcf(cls, source: str | bytes | os.PathLike, *, floating_base: bool = False) -> "Robot":
         """Parse an MJCF (MuJoCo XML: a path, or the text) into a Robot (``finite_screw.io.mjcf``)."""
+        from .io.equality import read_mjcf_actuated, read_mjcf_closures
         from .io.mjcf import parse_mjcf
 
-        return cls.from_tree(parse_mjcf(source), floating_base=floating_base)
+        robot = cls.from_tree(parse_mjcf(source), floating_base=floating_base)
+        # <equality> anchors are placed at the file's own configuration (qpos0),
+        # which needs this robot's FK: the closures are read after the tree.
+        closures, actuated = read_mjcf_closures(source, robot), read_mjcf_actuated(source, robot)
+        if not closures and not actuated:
+            return robot
+        return cls(dataclasses.replace(robot.model, closures=closures, actuated=actuated))
 
     @classmethod
     def from_sdf(cls, source: str | bytes | os.PathLike, *, floating_base: bool = False,
@@ -126,6 +134,10 @@ class Robot:
     upper = property(lambda self: self.model.upper)
     neutral = property(lambda self: self.model.neutral, doc="The home configuration (nq,).")
     mimic = property(lambda self: self.model.mimic)
+    closures = property(lambda self: self.model.closures,
+                        doc="The loop closures beyond the spanning tree (docs/mechanisms.md); () for a tree.")
+    actuated = property(lambda self: self.model.actuated,
+                        doc="The joints the file drives (MJCF <actuator>): what assembly holds by default.")
     joint_names = property(lambda self: self.model.joint_names, doc="Moving joints, in q order.")
 
     @property
@@ -283,6 +295,65 @@ class Robot:
         as ``H_pin.ravel(order="C").reshape(H_pin.shape, order="F")``
         (docs/second_order.md, "Index convention")."""
         return self._evaluators[backend].kinematic_hessian(q, frame, reference)
+
+
+    # ------------------------------------------------------------------ closed loops
+    # A mechanism is this spanning tree plus ``closures`` (docs/mechanisms.md);
+    # each method hands over to ``finite_screw.closures``. ``hold``: the joints
+    # kept at their values in ``q`` (a name or names; None: ``actuated``).
+
+    def closure_residual(self, q) -> np.ndarray:
+        """The loop equations ``c(q)``, ``(..., m)``; 0 where every loop is closed."""
+        from .closures import closure_residual
+
+        return closure_residual(self, self.closures, q)
+
+    def closure_jacobian(self, q) -> np.ndarray:
+        """``dc/dv``, ``(..., m, nv)``, columns in the order of the velocities."""
+        from .closures import closure_jacobian
+
+        return closure_jacobian(self, self.closures, q)
+
+    def assemble(self, q, hold=None, **options):
+        """The nearest configuration that closes every loop with the ``hold`` joints
+        at their values in ``q``: ``.q .converged .residual .iterations .rank``
+        (``finite_screw.closures.assemble``; options: ``tol``, ``max_iterations``,
+        ``max_step``, ``damping``). Never raises for an infeasible or singular
+        input: those come back ``converged=False`` with their residual."""
+        from .closures import assemble
+
+        return assemble(self, self.closures, q, hold, **options)
+
+    def closed_loop_jacobian(self, q, frame: str | int, reference: str = "world", hold=None):
+        """The frame's twist per unit velocity of the held joints at an assembled
+        ``q``: ``.jacobian (..., 6, n_hold)`` and ``.singular`` (implicit function theorem)."""
+        from .closures import closed_loop_jacobian
+
+        return closed_loop_jacobian(self, self.closures, q, frame, reference, hold)
+
+    def closed_loop_acceleration(self, q, v_held, a_held, frame: str | int, reference: str = "world",
+                                 hold=None, classical: bool = False):
+        """The frame's velocity and acceleration driven by the held joints' ``v_held``
+        and ``a_held`` at an assembled ``q`` (``finite_screw.closures.closed_loop_acceleration``)."""
+        from .closures import closed_loop_acceleration
+
+        return closed_loop_acceleration(self, self.closures, q, v_held, a_held, frame, reference, hold,
+                                        classical)
+
+    def mobility(self, q, frames=None):
+        """``.instantaneous`` (nv minus the closure Jacobian's rank), ``.gruebler``,
+        ``.idle`` (directions that move none of ``frames``) and ``.singular``."""
+        from .closures import mobility
+
+        return mobility(self, self.closures, q, frames)
+
+    def finite_motion(self, q0, frame: str | int, hold=None, samples: int = 24, **options):
+        """The frame's finite screws (Eq. 3) over the assembled motions from ``q0``:
+        ``.screws (K, 6)``, ``.rank``, the rotation and translation ranks, and the
+        instantaneous twists at ``q0`` beside them (``finite_screw.closures.finite_motion``)."""
+        from .closures import finite_motion
+
+        return finite_motion(self, self.closures, q0, frame, hold, samples, **options)
 
 
 class _EvaluatorCache(dict):

@@ -8,6 +8,7 @@ References: central differences (the Jacobian, the chart), Pinocchio's
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ import pytest
 
 from finite_screw import MJCFError, Robot
 from finite_screw.closures import (Closure, assemble, closure_jacobian, closure_residual, integrate)
-from finite_screw.errors import InvalidInputError, JointNotFoundError
+from finite_screw.errors import InvalidInputError, JointNotFoundError, MJCFWarning
 from finite_screw.io.equality import read_mjcf_actuated, read_mjcf_closures
 
 MECH = Path(__file__).resolve().parents[1] / "robots" / "mechanisms"
@@ -138,17 +139,48 @@ def test_reader_records_and_mujoco_semantics():
     ('<connect site1="sa" site2="sb" anchor="0 0 0"/>', ["takes no anchor"]),
     ('<joint joint1="ja"/>', ["ball joint"]),
     ('<joint joint1="h9"/>', ["joint1='h9'"]),
-    ('<tendon tendon1="t"/>', ["not supported"]),
 ])
 def test_reader_errors_name_the_element_and_line(eq, words):
     xml = TWO_BALLS.format(eq=eq)
-    robot = Robot.from_mjcf(xml)
-    with pytest.raises(MJCFError) as info:
-        read_mjcf_closures(xml, robot)
-    assert isinstance(info.value, ValueError)
-    for w in words:
-        assert w in str(info.value), str(info.value)
-    assert "<string>:10: <" in str(info.value)  # the element's line
+    robot = Robot.from_mjcf(TWO_BALLS.format(eq=""))  # the same tree, no closure
+    for read in (lambda: read_mjcf_closures(xml, robot), lambda: Robot.from_mjcf(xml)):
+        with pytest.raises(MJCFError) as info:
+            read()
+        assert isinstance(info.value, ValueError)
+        for w in words:
+            assert w in str(info.value), str(info.value)
+        assert "<string>:10: <" in str(info.value)  # the element's line
+
+
+def test_an_equality_no_closure_records_loads_with_a_warning():
+    xml = TWO_BALLS.format(eq='<tendon tendon1="t"/>')
+    with pytest.warns(MJCFWarning, match=r"<string>:10: <tendon>.*left out"):
+        robot = Robot.from_mjcf(xml)
+    assert robot.closures == ()
+
+
+def test_robot_carries_the_files_closures_and_actuators():
+    path = MECH / "fourbar.xml"
+    robot = Robot.from_file(path)
+    expected = read_mjcf_closures(path, robot)
+    assert [(c.name, c.kind, c.frame_a, c.frame_b) for c in robot.closures] == \
+        [(c.name, c.kind, c.frame_a, c.frame_b) for c in expected]
+    for c, e in zip(robot.closures, expected):
+        np.testing.assert_array_equal(c.offset_a, e.offset_a)
+        np.testing.assert_array_equal(c.offset_b, e.offset_b)
+    assert robot.actuated == read_mjcf_actuated(path)
+    q = np.tile(robot.neutral, (4, 1))
+    q[:, robot.joints[0].q_slice] += np.linspace(-0.3, 0.3, 4)[:, None]
+    res = robot.assemble(q)  # holds the actuated crank
+    assert res.converged.all()
+    held = [robot.joint_names.index(n) for n in robot.actuated]
+    assert np.array_equal(res.q[:, held], q[:, held])
+    # an independent check of closure: the loop's two anchor points coincide (4x4 products)
+    for c in robot.closures:
+        T = robot.forward_kinematics(res.q, [c.frame_a, c.frame_b], backend="numpy")
+        p_a = (T[:, 0] @ c.offset_a)[:, :3, 3]
+        p_b = (T[:, 1] @ c.offset_b)[:, :3, 3]
+        assert np.abs(p_a - p_b).max() < 1e-9
 
 
 def test_actuated_joints():
@@ -473,4 +505,6 @@ def test_hold_defaults_to_the_robots_actuated_joints():
     by_default = assemble(_WithActuators(robot, act), closures, q)
     explicit = assemble(robot, closures, q, hold=act)
     assert by_default.hold == act and np.array_equal(by_default.q, explicit.q)
-    assert assemble(robot, closures, q).hold == ()  # a Robot without actuated joints holds none
+    assert assemble(robot, closures, q).hold == act  # Robot.from_file reads <actuator>
+    bare = Robot(dataclasses.replace(robot.model, actuated=()))
+    assert assemble(bare, closures, q).hold == ()  # a Robot without actuated joints holds none

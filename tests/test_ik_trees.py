@@ -345,3 +345,28 @@ def test_drop_in_pseudo_inverse_ik_on_a_tree_chain():
         assert float((got[f].get_matrix()[:, :3, 3] - goal[idx[:, 0], k]).norm(dim=1).max()) < 1e-3
     with pytest.raises(InvalidInputError, match="frames"):
         fpk.PseudoInverseIK(chain, num_retries=2, joint_limits=limits)
+
+
+def test_a_mechanism_files_loops_stay_closed_by_default():
+    """The Delta of robots/mechanisms, its six connects read from the file:
+    solve_ik keeps them closed (no ``closures=`` argument) while the platform
+    reaches positions of assembled configurations. Closure is checked from the
+    anchors' poses (4x4 products of the numpy FK and the records' offsets)."""
+    from pathlib import Path
+
+    robot = Robot.from_file(Path(__file__).resolve().parents[1] / "robots" / "mechanisms" / "delta.xml")
+    assert len(robot.closures) == 6
+    rng = np.random.default_rng(3)
+    q = np.tile(robot.neutral, (4, 1))
+    for name in robot.actuated:
+        q[:, robot.joints[robot.joint_names.index(name)].q_slice] += rng.uniform(-0.2, 0.2, (4, 1))
+    assembled = robot.assemble(q)
+    assert assembled.converged.all()
+    P = robot.forward_kinematics(assembled.q, ["platform"])[:, 0, :3, 3]
+    r = solve_ik(robot, "platform", P, restarts=1, seed=0, q_init=robot.neutral[None], max_iterations=30)
+    assert r.converged_any.all()
+    for qk in r.q.reshape(-1, robot.nq):
+        for c in robot.closures:
+            T = robot.forward_kinematics(qk, [c.frame_a, c.frame_b], backend="numpy")
+            gap = (T[0] @ c.offset_a)[:3, 3] - (T[1] @ c.offset_b)[:3, 3]
+            assert np.linalg.norm(gap) <= 1e-10, (c.name, gap)

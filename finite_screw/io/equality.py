@@ -39,11 +39,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import warnings
 import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from ..errors import InvalidInputError, MJCFError
+from ..errors import InvalidInputError, MJCFError, MJCFWarning
 from . import _xml
 
 __all__ = ["JOINT_ROWS", "KINDS", "Closure", "read_mjcf_actuated", "read_mjcf_closures"]
@@ -306,7 +307,11 @@ def _closure(element, frames: _Frames, index: int) -> Closure | None:
         coef[:len(given)] = given
         return Closure(name, "coupling", joints=names, polycoef=tuple(float(c) for c in coef),
                        q_ref=tuple(refs), source=src)
-    raise MJCFError(f"{_xml.where(element)}: <equality><{tag}> is not supported (connect, weld and joint are)")
+    # Tendon, flex and distance equalities constrain no frame pose or joint value
+    # that a closure records: the tree loads, and the user is told.
+    warnings.warn(f"{_xml.where(element)}: <equality><{tag}> is left out (closures record connect, weld "
+                  "and joint)", MJCFWarning, stacklevel=3)
+    return None
 
 
 def read_mjcf_closures(source, robot) -> tuple[Closure, ...]:
@@ -327,7 +332,9 @@ def read_mjcf_closures(source, robot) -> tuple[Closure, ...]:
             if element.get("active", "true") == "false":
                 index += 1
                 continue
-            out.append(_closure(element, frames, index))
+            closure = _closure(element, frames, index)
+            if closure is not None:
+                out.append(closure)
             index += 1
     return tuple(out)
 
