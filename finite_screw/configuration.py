@@ -4,7 +4,8 @@
 the constant velocity ``dv`` reaches in unit time, joint by joint (the
 conventions of docs/conventions.md, Pinocchio's ``integrate``):
 
-- revolute, continuous, prismatic: ``q + dv``;
+- 1-DoF kinds (revolute, continuous, prismatic, screw: ``nq = nv = 1`` in
+  ``finite_screw.model.KINDS``): ``q + dv``;
 - ball ``[qx qy qz qw]``, ``dv = w`` (angular velocity, the joint's own axes):
   ``quat <- quat * exp(w / 2)``, the product on the right (a rotation of the
   moving frame);
@@ -29,10 +30,12 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import InvalidInputError
+from .model import KINDS
 
 __all__ = ["integrate", "integrate_torch", "one_dof_mask"]
 
-_ONE_DOF = ("revolute", "continuous", "prismatic")
+#: The 1-DoF kinds, read off the one table of joint kinds.
+_ONE_DOF = tuple(name for name, kind in KINDS.items() if kind.nq == 1 and kind.nv == 1)
 _SMALL = 1e-6  # below this angle the series (to t^4) of the chart's coefficients is exact in float64
 
 

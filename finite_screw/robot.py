@@ -23,7 +23,7 @@ import os
 import numpy as np
 
 from .vectors import as_float_array
-from .errors import InvalidInputError
+from .errors import InvalidInputError, MJCFError, SDFError, URDFError
 from .model import REFERENCES, JointInfo, KinematicTree, Model, build_model
 from .screw import FiniteScrew
 from .settings import resolve_backend
@@ -72,9 +72,11 @@ class Robot:
         return cls(model)
 
     @classmethod
-    def from_tree(cls, tree: KinematicTree, *, mimic: bool = True, floating_base: bool = False) -> "Robot":
-        """A Robot from a reader's :class:`~finite_screw.model.KinematicTree`."""
-        return cls(build_model(tree, mimic=mimic, floating_base=floating_base))
+    def from_tree(cls, tree: KinematicTree, *, mimic: bool = True, floating_base: bool = False,
+                  error=URDFError) -> "Robot":
+        """A Robot from a reader's :class:`~finite_screw.model.KinematicTree`;
+        ``error``: the reader's error type, for the model's messages."""
+        return cls(build_model(tree, mimic=mimic, floating_base=floating_base, error=error))
 
     @classmethod
     def from_urdf(cls, source: str | bytes | os.PathLike, *, mimic: bool = True,
@@ -96,7 +98,7 @@ class Robot:
         from .io.equality import read_mjcf_actuated, read_mjcf_closures
         from .io.mjcf import parse_mjcf
 
-        robot = cls.from_tree(parse_mjcf(source), floating_base=floating_base)
+        robot = cls.from_tree(parse_mjcf(source), floating_base=floating_base, error=MJCFError)
         # <equality> anchors are placed at the file's own configuration (qpos0),
         # which needs this robot's FK: the closures are read after the tree.
         closures, actuated = read_mjcf_closures(source, robot), read_mjcf_actuated(source, robot)
@@ -110,7 +112,7 @@ class Robot:
         """Parse an SDF (a path, or the text) into a Robot (``finite_screw.io.sdf``)."""
         from .io.sdf import parse_sdf
 
-        return cls.from_tree(parse_sdf(source, model=model), floating_base=floating_base)
+        return cls.from_tree(parse_sdf(source, model=model), floating_base=floating_base, error=SDFError)
 
     @classmethod
     def from_file(cls, path: str | os.PathLike, **kwargs) -> "Robot":

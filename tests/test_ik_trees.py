@@ -370,3 +370,21 @@ def test_a_mechanism_files_loops_stay_closed_by_default():
             T = robot.forward_kinematics(qk, [c.frame_a, c.frame_b], backend="numpy")
             gap = (T[0] @ c.offset_a)[:3, 3] - (T[1] @ c.offset_b)[:3, 3]
             assert np.linalg.norm(gap) <= 1e-10, (c.name, gap)
+
+
+def test_screw_joints_solve():
+    """A screw joint is a 1-DoF kind of the table: IK steps it like a revolute
+    joint (its column carries the pitch). Positions of random configurations
+    of robots/sdf's lead-screw arm are reached, as re-checked by the numpy FK."""
+    from pathlib import Path
+
+    robot = Robot.from_file(Path(__file__).resolve().parents[1] / "robots" / "sdf" / "lead_screws_1_10.sdf")
+    assert "screw" in robot.joint_types
+    frame = robot.frame_names[-1]
+    q = np.random.default_rng(0).uniform(-1, 1, (6, robot.nq))
+    P = robot.forward_kinematics(q, [frame], backend="numpy")[:, 0, :3, 3]
+    r = solve_ik(robot, frame, P, restarts=4, seed=0)
+    assert r.converged_any.all()
+    best = r.q[np.arange(6), np.argmax(r.converged, axis=1)]
+    reached = robot.forward_kinematics(best, [frame], backend="numpy")[:, 0, :3, 3]
+    assert np.abs(reached - P).max() <= 1e-3

@@ -41,7 +41,7 @@ LAYERS = {
     "finite_screw.homogeneous": 1,
     "finite_screw.algebra": 1,
     # The joint charts (q (+) dv): numpy and torch ops on a Robot's or Model's joints, duck-typed.
-    "finite_screw.configuration": 1,
+    "finite_screw.configuration": 2,
     # The IK's damped least-squares step (numpy; numba and torch imported lazily).
     "finite_screw.dls": 1,
     "finite_screw.model": 2,
