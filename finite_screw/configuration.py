@@ -165,9 +165,40 @@ def integrate(robot_or_model, q, dv) -> np.ndarray:
     q, dv = np.broadcast_to(q, shape + (nq,)), np.broadcast_to(dv, shape + (nv,))
     out = np.array(q)
     out[..., q1] = q[..., q1] + dv[..., v1]
-    for j, block in zip(multi, _blocks(multi, q, dv, _NumpyOps)):
+    ball_q, ball_v, rest = _ball_layout(multi)
+    if len(ball_q):
+        # Every ball joint in one pass, a (..., balls, 4) stack: a mechanism's
+        # rods bring dozens (the Delta's 12), and a loop over them dominated assembly.
+        out[..., ball_q] = _ball_chart(q[..., ball_q], dv[..., ball_v], _NumpyOps)
+    for j, block in zip(rest, _blocks(rest, q, dv, _NumpyOps)):
         out[..., j.q_slice] = block
     return out
+
+
+_BALLS: dict = {}
+
+
+def _ball_layout(multi):
+    """``(ball_q (k, 4), ball_v (k, 3), rest)``: the ball joints' q and v entries
+    and the other multi-DoF joints; kept per joint list."""
+    key = id(multi)
+    hit = _BALLS.get(key)
+    if hit is None or hit[0] is not multi:
+        balls = [j for j in multi if j.type == "ball"]
+        hit = (multi, np.array([range(j.q_index, j.q_index + 4) for j in balls], dtype=np.int64).reshape(-1, 4),
+               np.array([range(j.v_index, j.v_index + 3) for j in balls], dtype=np.int64).reshape(-1, 3),
+               [j for j in multi if j.type != "ball"])
+        if len(_BALLS) > 64:
+            _BALLS.clear()
+        _BALLS[key] = hit
+    return hit[1:]
+
+
+def _ball_chart(quat, w, xp):
+    """The ball chart of the module docstring, ``quat * exp(w / 2)``, over any leading axes."""
+    hs, hc, _, _ = _coefficients((w * w).sum(-1), xp)
+    return _normalize(_quat_mul(_normalize(quat, xp), xp.concatenate([w * hs[..., None], hc[..., None]], -1), xp),
+                      xp)
 
 
 class _TorchOps:

@@ -46,7 +46,9 @@ def test_bench_rows_and_files(tmp_path):
         assert r["status"] in ("met", "missed")
         assert r["ours_convergence"]["converged"] == 1.0 and r["ours_convergence"]["worst_residual"] <= 1e-12
     cassie = [r for r in report["rows"] if r["model"] == "cassie_v2"]
-    assert len(cassie) == 1 and cassie[0]["status"] == "skip" or all(r["status"] != "skip" for r in cassie)
+    # No peer assembles Cassie from its SDF: each peer's row says why, and ours is timed there.
+    assert {r["peer"] for r in cassie} == {"pinocchio", "drake"} and all(r["status"] == "skip" for r in cassie)
+    assert all(r["ours_s"] > 0 for r in cassie) and "4/4 closed" in cassie[0]["note"]
     assert md.startswith("# Benchmark: closed-loop assembly") and "| fourbar | pinocchio (fourbar) |" in md
     assert sorted(p.name for p in out.iterdir()) == ["benchmark_closed_loops.json", "benchmark_closed_loops.md"]
     assert report["environment"]["versions"]["numpy"] == np.__version__

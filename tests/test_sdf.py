@@ -9,12 +9,13 @@ compiled evaluators.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 
 from finite_screw import Robot
-from finite_screw.errors import FileFormatError, SDFError
+from finite_screw.errors import FileFormatError, SDFError, SDFWarning
 from finite_screw.io.sdf import parse_sdf
 
 try:
@@ -27,15 +28,23 @@ needs_drake = pytest.mark.skipif(Parser is None, reason="drake is not installed"
 
 
 @needs_drake
-def test_drake_wheel_sdf_models_agree():
-    """Every SDF model the drake wheel ships (the SDF corpus), link poses at random q."""
+def test_sdf_corpus_agrees_with_drake():
+    """The SDF corpus (the drake wheel's models, robots/sdf/, example-robot-data's
+    cassie), link poses at random q. Cassie's loops and gearboxes are beyond
+    Drake's parser (it refuses them), so those rows are Drake's refusals."""
     from finite_screw.validation.corpus import POSE_TOL, sdf_files, sdf_rows
 
     rng = np.random.default_rng(0)
-    rows = [r for path in sdf_files() for r in sdf_rows(path, 3, rng)]
-    assert rows
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SDFWarning)  # robots/sdf/relative_to_in_1_6.sdf warns by design
+        rows = [r for path in sdf_files() for r in sdf_rows(path, 3, rng)]
+    assert sum(r["file"].startswith("robots/sdf/") for r in rows) >= 8
+    assert sum(r["file"].startswith("pydrake/") for r in rows) >= 8
     for r in rows:
-        assert r["status"] == "agrees" and r["pose"] <= POSE_TOL, r
+        if "cassie" in r["file"]:
+            assert r["status"] == "not parsed by Drake" and ("loops" in r["reason"] or "gearbox" in r["reason"]), r
+        else:
+            assert r["status"] == "agrees" and r["pose"] <= POSE_TOL, r
 
 INERTIAL = "<inertial><mass>1</mass></inertial>"
 
@@ -144,8 +153,8 @@ def test_default_limits_mean_unlimited_and_world_model():
 BAD = {
     "malformed": ("<sdf version='1.9'><model name='m'>\n<link name='a'></model></sdf>", r"malformed XML.*line 2"),
     "root": ("<robot name='r'/>", r"root element must be <sdf>"),
-    "type": ("<sdf version='1.9'><model name='m'><link name='a'/><link name='b'/>\n<joint name='j' type='gearbox'>"
-             "<parent>a</parent><child>b</child></joint></model></sdf>", r"<string>:2: <joint name='j'>: unknown joint type 'gearbox'"),
+    "type": ("<sdf version='1.9'><model name='m'><link name='a'/><link name='b'/>\n<joint name='j' type='hinge'>"
+             "<parent>a</parent><child>b</child></joint></model></sdf>", r"<string>:2: <joint name='j'>: unknown joint type 'hinge'"),
     "frame": ("<sdf version='1.9'><model name='m'>\n<link name='a'><pose relative_to='nope'/></link></model></sdf>",
               r"<string>:2: <link name='a'>: frame 'nope' is not defined"),
     "zero_axis": ("<sdf version='1.9'><model name='m'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"

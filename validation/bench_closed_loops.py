@@ -116,6 +116,8 @@ def bench_model(name: str, args) -> list[dict]:
             reason = reason.replace(str(path.parent) + "/", "")
         return [{"model": name, "peer": "-", "status": "skip", "note": f"not loadable yet: {reason[:200]}"}]
     n = args.cl_configs
+    if path.suffix == ".sdf":
+        return bench_cassie(name, path, robot, closures, n, args)
     Q0 = starts(robot, hold, n, SPANS.get(name, 0.05), args.cl_seed)
 
     def ours():
@@ -201,6 +203,33 @@ def bench_model(name: str, args) -> list[dict]:
         p = pair(ours, n, drake, k, repeats=args.cl_repeats)
         rows.append(_timed_row(name, "drake", name, n, k, p, ours_conv, dk_conv))
     return rows
+
+
+def bench_cassie(name, path, robot, closures, n, args) -> list[dict]:
+    """Cassie (an SDF): ours times the batched assembly of ``n`` configurations with the ten
+    motors held (validation/closed_loops.py: ``cassie_targets``); no peer can assemble it
+    from this file, so the rows record ours and why each peer is absent."""
+    import time
+
+    from finite_screw.closures import assemble
+
+    from .closed_loops import cassie_motors, cassie_targets
+
+    hold = cassie_motors(robot)
+    Q0 = cassie_targets(robot, n, args.cl_seed)
+    tol = 1e-10 if name == "cassie" else TOL  # cassie.sdf's knee-spring slide stops at ~1.5e-11
+    times = []
+    for _ in range(max(1, args.cl_repeats)):
+        t0 = time.perf_counter()
+        res = assemble(robot, closures, Q0, hold=hold, tol=tol)
+        times.append(time.perf_counter() - t0)
+    per = float(np.median(times)) / n
+    ours = (f"ours: {per * 1e6:.1f} us/config (median of {len(times)}), {int(res.converged.sum())}/{n} closed to "
+            f"{tol:g} (worst {float(res.error.max()):.1e}), ten motors held, hip and knee motors +-0.2 rad")
+    return [{"model": name, "peer": "pinocchio", "status": "skip",
+             "note": f"Pinocchio's pip wheel has no SDF reader; {ours}", "ours_s": per},
+            {"model": name, "peer": "drake", "status": "skip",
+             "note": "Drake 1.51 refuses SDF loops (no plant, so no InverseKinematics on this file)", "ours_s": per}]
 
 
 def _timed_row(model, peer, peer_model, n, k, p, ours_conv, their_conv) -> dict:

@@ -25,6 +25,12 @@ with its tolerance (``TOL`` = 1e-9):
   of ours (rods' idle spins move no origin);
 - the closed form (validation/mechanism_closed_forms.py).
 
+Cassie's five SDFs (``sweep_cassie``): the ten motor joints held (SDF has no
+actuators), hip and knee motors drawn in +-0.2 rad, feet kept; ours against
+Drake on the file with its loop joints removed (Drake refuses SDF loops):
+its link poses at our q, and the loops' gaps on its poses. MuJoCo and
+Pinocchio's pip wheel read no SDF.
+
 A system that cannot represent a model is a skip with its reason.
 Row-space distance: the sine of the largest principal angle between the two
 row spaces (0 when they are the same space).
@@ -171,6 +177,86 @@ def _reason(exc) -> str:
     return f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"[:200]
 
 
+# ---------------------------------------------------------------------- Cassie (SDF)
+
+#: cassie.sdf's gearbox ratios (output / rotor), by motor.
+CASSIE_RATIO = {"roll": 0.04, "yaw": 0.04, "pitch": 0.0625, "knee": 0.0625, "foot": 0.02}
+
+
+def cassie_motors(robot) -> list[str]:
+    """Cassie's ten motor joints: the rotors ``*-ip`` where the file has gearboxes
+    (cassie.sdf), else the outputs ``*-op``. SDF has no actuators (``robot.actuated``
+    is empty): these are what an assembly holds (docs/sdf.md, "Loops")."""
+    names = robot.joint_names
+    return [n for n in names if n.endswith("-ip")] or [n for n in names if n.endswith("-op")]
+
+
+def cassie_targets(robot, n: int, seed: int, span: float = 0.2) -> np.ndarray:
+    """``(n, nq)`` starts: the file's pose with the hip and knee motors drawn in +-span
+    (output side). The foot motors stay: the foot four-bar is singular at the file's pose,
+    and rigid in cassie_simple/cassie_reduced (their crank-rod hinge is tilted 0.1 rad)."""
+    rng = np.random.default_rng(seed)
+    q = np.tile(robot.neutral, (n, 1))
+    for j in robot.joints:
+        if j.name in cassie_motors(robot) and "foot" not in j.name:
+            scale = 1.0 if j.name.endswith("-op") else 1.0 / CASSIE_RATIO[j.name.split("-")[1]]
+            q[:, j.q_index] = rng.uniform(-span, span, n) * scale
+    return q
+
+
+def _closure_gap(c, A, B) -> float:
+    """How far a loop joint's anchors (world poses A, B) are from closing, by its rows:
+    the point gap (across the axis for a slide), the hinge axes' misalignment."""
+    gap = A[:3, 3] - B[:3, 3]
+    if c.joint_type == "prismatic":
+        return max(float(np.linalg.norm(np.cross(gap, A[:3, 2]))), float(np.abs(A[:3, :3] - B[:3, :3]).max()))
+    worst = float(np.linalg.norm(gap))
+    if c.joint_type in ("revolute", "continuous"):
+        worst = max(worst, float(np.linalg.norm(np.cross(A[:3, 2], B[:3, 2]))))
+    elif c.joint_type == "fixed" or c.kind == "pose":
+        worst = max(worst, float(np.abs(A[:3, :3] - B[:3, :3]).max()))
+    return worst
+
+
+def sweep_cassie(name: str, path: Path, n: int, seed: int) -> list[dict]:
+    """Cassie's rows: our assembly with the motors held; Drake's link poses (the file with
+    its loop joints removed) at our q, and the loops closed on Drake's poses. MuJoCo and
+    Pinocchio's pip wheel read no SDF: recorded as skips."""
+    from finite_screw.closures import assemble
+
+    robot, closures, _ = load_model(path)
+    hold = cassie_motors(robot)
+    tol = 1e-10 if name == "cassie" else 1e-12  # cassie.sdf's knee-spring slide stops at ~1.5e-11
+    res = assemble(robot, closures, cassie_targets(robot, n, seed), hold=hold, tol=tol)
+    rows = [_row(name, "assembly residual", "finite-screw", float(res.error.max()),
+                 note=f"{int(res.converged.sum())}/{n} converged, {len(closures)} closures, held the ten motors "
+                      f"({hold[0]}, ...), hip and knee motors +-0.2 rad, feet kept (docs/sdf.md)")]
+    rows.append(_row(name, "efc_pos at our q", "mujoco", None, skip="MuJoCo reads no SDF"))
+    rows.append(_row(name, "constraint residuals at our q", "pinocchio", None,
+                     skip="Pinocchio's pip wheel has no SDF reader"))
+    from .adapters.drake_sdf_tree import drake_link_poses, drake_tree
+
+    try:
+        plant = drake_tree(path, robot)
+    except Exception as exc:
+        return rows + [_row(name, "link poses (loops removed) vs ours", "drake", None, skip=_reason(exc))]
+    links = [f for f, role in zip(robot.frame_names, robot.frame_roles) if role == "link" and f != "world"]
+    pose = loop = 0.0
+    for q in res.q[: min(n, 100)]:  # Drake's context calls cost ~ms: 100 configurations suffice
+        T_drake = drake_link_poses(plant, robot, q, links)
+        pose = max(pose, float(np.abs(T_drake - robot.forward_kinematics(q, links)).max()))
+        by = dict(zip(links, T_drake))
+        by["world"] = np.eye(4)
+        for c in closures:
+            if c.kind != "coupling":
+                loop = max(loop, _closure_gap(c, by[c.frame_a] @ c.offset_a, by[c.frame_b] @ c.offset_b))
+    m = min(n, 100)
+    rows.append(_row(name, "link poses (loops removed) vs ours", "drake", pose, note=f"{m} configurations"))
+    rows.append(_row(name, "loops closed on Drake's poses", "drake", loop,
+                     note="Drake refuses SDF loops: the anchors' gaps on its tree's poses"))
+    return rows
+
+
 def sweep_model(name: str, path: Path, n: int, seed: int, drake_configs: int | None = None) -> list[dict]:
     from finite_screw.closures import closure_jacobian
 
@@ -180,6 +266,8 @@ def sweep_model(name: str, path: Path, n: int, seed: int, drake_configs: int | N
         reason = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
         reason = reason.replace(str(path.parent) + os.sep, "")[:200]
         return [_row(name, "load", "finite-screw", None, skip=f"not loadable yet: {reason}")]
+    if path.suffix == ".sdf":
+        return sweep_cassie(name, path, n, seed)
     rows = []
     start, Q, res = sample(robot, closures, hold, n, SPANS.get(name, 0.05), seed)
     rows.append(_row(name, "assembly residual", "finite-screw", float(res.error.max()),

@@ -6,16 +6,17 @@ anchor pose on each, and the rows it constrains. This package works on the
 Robot's public API only (``jacobian_and_pose``, ``jacobian``, ``joints``,
 ``frame_names``...), so every function takes ``(robot, closures, ...)`` and a
 Robot method can hand over to it in one line. Modules: ``loops`` (the
-chart, residual, Jacobian), ``assembly`` (assembly, the loop-closed
-Jacobian), ``motion`` (mobility, finite motion), ``second_order`` (the
+residual, Jacobian; the chart is ``finite_screw.configuration``'s),
+``assembly`` (assembly, the loop-closed Jacobian), ``motion`` (mobility, finite motion), ``second_order`` (the
 closure Jacobian's rate, loop-closed accelerations).
 
 - :func:`closure_residual`, :func:`closure_jacobian`: the loop equations
   ``c(q) = 0`` and their Jacobian ``dc/dv`` (columns in the order of the
   Robot's velocities), batched.
-- :func:`integrate`: the joint chart ``q (+) dv`` that every step uses
-  (1-DoF joints add; ball and floating joints move by the exponential in
-  their own frame, as Pinocchio's ``integrate``).
+- :func:`integrate`: the joint chart ``q (+) dv`` that every step uses, the
+  IK's ``finite_screw.configuration.integrate`` re-exported (1-DoF joints
+  add; ball and floating joints move by the exponential in their own frame,
+  as Pinocchio's ``integrate``).
 - :func:`assemble`: damped, minimum-norm Newton steps on the free
   velocities that close every loop while the held joints keep their values.
 - :func:`closed_loop_jacobian`: a frame's twist per unit held velocity, by the
@@ -49,7 +50,7 @@ Kinds and rows (residual conventions, each differentiated exactly):
 
 from __future__ import annotations
 
-from ..io.equality import JOINT_ROWS, KINDS, Closure
+from ..io.equality import CLOSURE_KINDS, JOINT_ROWS, Closure
 from .assembly import (DAMPING_FLOOR, RANK_RTOL, AssemblyResult, ClosedLoopJacobian, assemble,
                        closed_loop_jacobian, held_columns)
 from .loops import closure_jacobian, closure_residual, integrate, n_rows
@@ -57,9 +58,9 @@ from .motion import FiniteMotion, Mobility, finite_motion, mobility
 from .second_order import ClosedLoopMotion, closed_loop_acceleration, closure_jacobian_time_variation
 
 __all__ = [
+    "CLOSURE_KINDS",
     "DAMPING_FLOOR",
     "JOINT_ROWS",
-    "KINDS",
     "RANK_RTOL",
     "AssemblyResult",
     "Closure",

@@ -5,15 +5,15 @@ See ``finite_screw.closures`` (the package) and docs/mechanisms.md for the conve
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 import weakref
 
 import numpy as np
 
+from ..configuration import integrate  # noqa: F401 - the chart every step uses
 from ..errors import InvalidInputError, JointNotFoundError
-from ..io.equality import KINDS, Closure
+from ..io.equality import Closure
 from . import compiled as _compiled
 
 _ONE_DOF = ("revolute", "continuous", "prismatic")
@@ -65,13 +65,6 @@ def _so3_log(R):
     return w
 
 
-def _cross3(a, b):
-    """``a x b`` over the last axis (spelled out: np.cross costs several times more here)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
-
-
 def _cross_cols(p, M):
     """``p x M[:, :, j]`` for every column j: ``(B, 3) x (B, 3, n) -> (B, 3, n)``
     (spelled out: a batched 3x3 matmul per point costs more)."""
@@ -91,108 +84,9 @@ def _inv_right_jacobian(phi):
     return np.eye(3) + 0.5 * K + c[..., None, None] * (K @ K)
 
 
-def _quat_exp_xyzw(w):
-    """The unit quaternion ``[x y z w]`` of the rotation vector ``w``."""
-    th = np.linalg.norm(w, axis=-1)
-    h = th / 2
-    k = np.where(th < 1e-8, 0.5 - th * th / 48, np.sin(h) / np.where(th < 1e-8, 1, th))
-    return np.concatenate([w * k[..., None], np.cos(h)[..., None]], -1)
-
-
-def _quat_mul_xyzw(p, q):
-    (px, py, pz, pw), (qx, qy, qz, qw) = np.moveaxis(p, -1, 0), np.moveaxis(q, -1, 0)
-    return np.stack([pw * qx + qw * px + py * qz - pz * qy, pw * qy + qw * py + pz * qx - px * qz,
-                     pw * qz + qw * pz + px * qy - py * qx, pw * qw - px * qx - py * qy - pz * qz], -1)
-
-
 # ---------------------------------------------------------------------- the joint chart
-
-
-_CHARTS = weakref.WeakKeyDictionary()
-
-
-def _chart_columns(robot):
-    """``(q, v columns of the 1-DoF joints, (K, 4) q and (K, 3) v columns of the ball joints)``."""
-    try:
-        cached = _CHARTS.get(robot)
-    except TypeError:  # not weakly referable
-        cached = None
-    if cached is None:
-        cached = _chart_columns_of(robot)
-        try:
-            _CHARTS[robot] = cached
-        except TypeError:
-            pass
-    return cached
-
-
-def _chart_columns_of(robot):
-    one = [j for j in robot.joints if j.type in _ONE_DOF]
-    balls = [j for j in robot.joints if j.type == "ball"]
-    return (np.array([j.q_index for j in one], dtype=int), np.array([j.v_index for j in one], dtype=int),
-            np.array([np.arange(j.q_index, j.q_index + 4) for j in balls], dtype=int).reshape(-1, 4),
-            np.array([np.arange(j.v_index, j.v_index + 3) for j in balls], dtype=int).reshape(-1, 3))
-
-
-def integrate(robot, q, dv) -> np.ndarray:
-    """``q (+) dv``: the configuration reached from ``q`` by the velocity ``dv``
-    applied for unit time, ``(..., nq)``; ``q (..., nq)``, ``dv (..., nv)``.
-
-    Revolute, continuous and prismatic joints add. A ball joint ``[qx qy qz
-    qw]`` (``dv`` its angular velocity in its own frame) becomes ``q *
-    exp(dv / 2)`` (the quaternion product on the right: a rotation in the
-    moving frame). A floating joint ``[x y z qx qy qz qw]`` (``dv`` linear then
-    angular, both in its own frame) moves by the SE(3) exponential in its
-    frame, ``T <- T exp6(dv)``, as Pinocchio's ``integrate``; a planar joint
-    ``[x y theta]`` (``dv = (vx, vy, wz)`` in its own frame) by the SE(2) one.
-    Quaternions come back normalised.
-    """
-    q = np.asarray(q, dtype=np.float64)
-    dv = np.asarray(dv, dtype=np.float64)
-    shape = np.broadcast_shapes(q.shape[:-1], dv.shape[:-1])
-    out = np.array(np.broadcast_to(q, shape + (robot.nq,)))
-    dv = np.broadcast_to(dv, shape + (robot.nv,))
-    one_q, one_v, ball_q, ball_v = _chart_columns(robot)
-    out[..., one_q] += dv[..., one_v]  # every 1-DoF joint at once
-    if len(ball_q):  # every ball joint at once: (..., K, 4) quaternions, (..., K, 3) velocities
-        quat = _quat_mul_xyzw(out[..., ball_q], _quat_exp_xyzw(dv[..., ball_v]))
-        out[..., ball_q] = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
-    for j in robot.joints:
-        qs, vs = j.q_slice, j.v_slice
-        if j.type in _ONE_DOF or j.type == "ball":
-            continue
-        if j.type == "floating":
-            p, quat = out[..., qs][..., :3], out[..., qs][..., 3:]
-            quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
-            lin, ang = dv[..., vs][..., :3], dv[..., vs][..., 3:]
-            # R V(w) lin without 3x3 products: V(w) x = x + a w x x + b w x (w x x), and
-            # R x = x + 2 qw (u x x) + 2 u x (u x x) for the unit quaternion (u, qw).
-            th2 = np.sum(ang * ang, -1, keepdims=True)
-            th = np.sqrt(th2)
-            small = th < 1e-4
-            ths = np.where(small, 1.0, th)
-            a = np.where(small, 0.5 - th2 / 24, (1 - np.cos(ths)) / ths ** 2)
-            b = np.where(small, 1 / 6 - th2 / 120, (ths - np.sin(ths)) / ths ** 3)
-            wx = _cross3(ang, lin)
-            x = lin + a * wx + b * _cross3(ang, wx)
-            u, qw = quat[..., :3], quat[..., 3:]
-            ux = _cross3(u, x)
-            step = x + 2 * qw * ux + 2 * _cross3(u, ux)
-            new = _quat_mul_xyzw(quat, _quat_exp_xyzw(ang))
-            out[..., qs] = np.concatenate([p + step, new / np.linalg.norm(new, axis=-1, keepdims=True)], -1)
-        elif j.type == "planar":
-            x, y, th = (out[..., qs][..., i] for i in range(3))
-            vx, vy, wz = (dv[..., vs][..., i] for i in range(3))
-            small = np.abs(wz) < 1e-8
-            wzs = np.where(small, 1.0, wz)
-            s_ = np.where(small, 1 - wz * wz / 6, np.sin(wzs) / wzs)  # SE(2) exponential in the joint frame
-            c_ = np.where(small, wz / 2, (1 - np.cos(wzs)) / wzs)
-            lx, ly = s_ * vx - c_ * vy, c_ * vx + s_ * vy
-            ct, st = np.cos(th), np.sin(th)
-            out[..., qs] = np.stack([x + ct * lx - st * ly, y + st * lx + ct * ly, th + wz], -1)
-        else:  # pragma: no cover - a new joint kind needs its chart here
-            raise InvalidInputError(f"integrate: joint {j.name!r} has kind {j.type!r}, which has no chart here")
-    return out
+# ``integrate`` (q (+) dv) is the IK's chart, finite_screw.configuration.integrate: one
+# source of truth for every step (re-exported here and by finite_screw.closures).
 
 
 # ---------------------------------------------------------------------- residual and Jacobian

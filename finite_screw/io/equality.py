@@ -45,12 +45,14 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from ..errors import InvalidInputError, MJCFError, MJCFWarning
+from ..rotations import matrix_from_quaternion
 from . import _xml
 
-__all__ = ["JOINT_ROWS", "KINDS", "Closure", "read_mjcf_actuated", "read_mjcf_closures"]
+__all__ = ["CLOSURE_KINDS", "JOINT_ROWS", "Closure", "read_mjcf_actuated", "read_mjcf_closures"]
 
 #: Closure kinds and the rows each constrains (a ``joint`` closure: by its type, JOINT_ROWS).
-KINDS = {"point": 3, "pose": 6, "joint": None, "coupling": 1}
+#: Not ``finite_screw.model.KINDS``, the joint kinds.
+CLOSURE_KINDS = {"point": 3, "pose": 6, "joint": None, "coupling": 1}
 
 #: Rows of a loop joint (``kind="joint"``) by ``joint_type``: 6 minus its freedoms.
 JOINT_ROWS = {"revolute": 5, "continuous": 5, "prismatic": 5, "universal": 4, "ball": 3, "fixed": 6}
@@ -85,8 +87,9 @@ class Closure:
     joint_type: str | None = None
 
     def __post_init__(self):
-        if self.kind not in KINDS:
-            raise InvalidInputError(f"closure {self.name!r}: kind must be one of {sorted(KINDS)}, got {self.kind!r}")
+        if self.kind not in CLOSURE_KINDS:
+            raise InvalidInputError(f"closure {self.name!r}: kind must be one of {sorted(CLOSURE_KINDS)}, "
+                                    f"got {self.kind!r}")
         for key in ("offset_a", "offset_b"):
             T = np.array(getattr(self, key), dtype=np.float64)
             if T.shape != (4, 4) or not np.all(np.isfinite(T)):
@@ -106,7 +109,7 @@ class Closure:
 
     @property
     def rows(self) -> int:
-        return JOINT_ROWS[self.joint_type] if self.kind == "joint" else KINDS[self.kind]
+        return JOINT_ROWS[self.joint_type] if self.kind == "joint" else CLOSURE_KINDS[self.kind]
 
     def __repr__(self) -> str:
         what = self.joints if self.kind == "coupling" else (self.frame_a, self.frame_b)
@@ -170,13 +173,6 @@ def _translation(p) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = p
     return T
-
-
-def _quat_wxyz_to_matrix(q) -> np.ndarray:
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 class _Frames:
@@ -282,7 +278,7 @@ def _closure(element, frames: _Frames, index: int) -> Closure | None:
             if np.linalg.norm(quat) < 1e-10:
                 raise MJCFError(f"{_xml.where(element)} relpose: the quaternion part has zero length")
             off_a = np.eye(4)
-            off_a[:3, :3] = _quat_wxyz_to_matrix(quat)
+            off_a[:3, :3] = matrix_from_quaternion(quat)  # MuJoCo writes w x y z
             off_a[:3, 3] = relpose[:3]  # MuJoCo: body1's point is relpose's position, not moved by anchor
         return Closure(name, "pose", a, b, off_a, off_b, source=src)
     if tag == "joint":

@@ -42,8 +42,26 @@ joint frame's origin, in the joint frame's axes; a hidden node
 child link's) and
 ``universal`` / ``revolute2`` (two revolute joints: ``<name>`` about
 ``<axis>``, then ``<name>::axis2`` about ``<axis2>``, with a hidden node
-``<child>/<name>`` between them). Other types (``gearbox``) and
-``<include>`` (model URIs need resolving) are refused.
+``<child>/<name>`` between them). ``gearbox`` joints and joints that close a
+loop are recorded as closures, not edges (``_loop_closures``,
+``_gearbox_closures``); ``<include>`` (model URIs need resolving) is refused.
+
+Loops (docs/sdf.md, "Loops"; ``finite_screw.io.equality.Closure`` records in
+``KinematicTree.closures``, in file order):
+
+- each link keeps its first parent joint in file order as its tree joint,
+  unless that one cannot reach the root (a cycle of first parents), where its
+  first parent joint that can is taken; every other parent joint is a loop
+  joint. A revolute, continuous, prismatic, ball, fixed, universal or
+  revolute2 loop joint becomes a ``joint`` closure between its parent and
+  child links, the anchors being the joint frame (turned so that z is the
+  axis) in each link; a screw loop joint is refused;
+- a ``gearbox`` joint becomes a ``coupling`` of the two joints that hang its
+  parent and child links from ``<gearbox_reference_body>`` (SDFormat's
+  ``theta_2 = -gearbox_ratio * theta_1``);
+- Drake's ``<drake:ball_constraint>`` becomes a ``point`` closure.
+
+SDFormat has no actuators: ``actuated`` stays empty.
 
 The tree's root is ``world``; a link that no joint moves is welded to the
 world at its pose (SDF would make it a free body: ``floating_base`` or a
@@ -71,7 +89,11 @@ from . import _xml
 
 __all__ = ["parse_sdf"]
 
-_TYPES = ("revolute", "continuous", "prismatic", "fixed", "ball", "universal", "revolute2", "screw")
+_TYPES = ("revolute", "continuous", "prismatic", "fixed", "ball", "universal", "revolute2", "screw", "gearbox")
+#: Loop joint types and the closure joint_type that records them (finite_screw.io.equality.JOINT_ROWS);
+#: a revolute2 loop constrains what a universal one does (two hinges in series, 4 rows).
+_LOOP_TYPES = {"revolute": "revolute", "continuous": "continuous", "prismatic": "prismatic", "ball": "ball",
+               "fixed": "fixed", "universal": "universal", "revolute2": "universal"}
 #: Limits at or beyond this magnitude mean none: SDFormat's default limits are
 #: +-1e16, and Gazebo writes +-DBL_MAX (1.79769e+308) for "no limit".
 _UNLIMITED = 1e16
@@ -100,6 +122,7 @@ class _Reader:
         self.attached: dict[str, str] = {}  # frame -> the frame it is attached to (to find a link)
         self.links: list[str] = []
         self.joints: list[tuple] = []  # (element, scope, scoped name)
+        self.balls: list[tuple] = []  # (<drake:ball_constraint> element, scope)
         self.resolved: dict[str, np.ndarray] = {"world": np.eye(4)}
 
     def error(self, element, message) -> SDFError:
@@ -194,6 +217,8 @@ class _Reader:
                 self.frames[scope + child.get("name")] = (child, inner + "__model__", np.eye(4), "alias")
             elif child.tag == "joint":
                 self.joints.append((child, scope, me))
+            elif child.tag == "drake:ball_constraint":
+                self.balls.append((child, scope))
 
     def world_pose(self, name: str, element=None, stack=()) -> np.ndarray:
         if name in self.resolved:
@@ -383,18 +408,22 @@ def parse_sdf(source: str | bytes | os.PathLike, model: str | None = None) -> Ki
     if not r.links:
         raise SDFError(f"{_xml.where(element, label)}: has no <link>")
 
-    # Joints as the tree's edges.
-    parent_of: dict[str, tuple] = {}
+    # Joints as the tree's edges; the rest close loops (docs/sdf.md, "Loops").
+    incoming: dict[str, list[tuple]] = {}
+    gearboxes = []
     for rec in records:
         el, scope, me, jname, jtype, names = rec
         parent, child = r.link_of(names["parent"], el), r.link_of(names["child"], el)
         if child == "world":
             raise r.error(el, "the world cannot be a child")
-        if child in parent_of:
-            raise r.error(el, f"link {child!r} has two parent joints, {parent_of[child][3]!r} and {jname!r}")
         if parent == child:
             raise r.error(el, f"connects link {child!r} to itself")
-        parent_of[child] = (*rec, parent)
+        if jtype == "gearbox":  # a coupling of two joints, no edge (docs/sdf.md)
+            gearboxes.append((*rec, parent, child))
+            continue
+        incoming.setdefault(child, []).append((*rec, parent))
+    parent_of = _spanning_tree(r.links, incoming)
+    loops = [rec for child, recs in incoming.items() for rec in recs if rec is not parent_of.get(child)]
 
     links, roles, joints = ["world"], {"world": "link"}, []
     T_link = {name: r.world_pose(name) for name in r.links}
@@ -464,5 +493,146 @@ def parse_sdf(source: str | bytes | os.PathLike, model: str | None = None) -> Ki
     if len(done) - 1 < len(r.links):
         loop = next(link for link in r.links if link not in done)
         raise r.error(parent_of[loop][0], f"the joints form a cycle through link {loop!r}")
+    closures = sorted(_loop_closures(r, loops, T_link) + _gearbox_closures(r, gearboxes, parent_of)
+                      + _ball_constraints(r, T_link), key=lambda c: c[0])
     return KinematicTree(name=element.get("name"), source=label, links=tuple(links), joints=tuple(joints),
-                         root="world", roles=roles)
+                         root="world", roles=roles, closures=tuple(c for _, c in closures))
+
+
+def _spanning_tree(links, incoming) -> dict:
+    """Each link's tree joint: its first parent joint in file order, unless that
+    leaves the link cut off from the root (a cycle of first parents), where the
+    first of its parent joints whose parent is reached is taken instead."""
+    parent_of = {child: recs[0] for child, recs in incoming.items()}
+
+    def reached():
+        seen = {"world"} | {link for link in links if link not in parent_of}
+        grew = True
+        while grew:
+            grew = False
+            for child, rec in parent_of.items():
+                if child not in seen and rec[-1] in seen:
+                    seen.add(child)
+                    grew = True
+        return seen
+
+    seen = reached()
+    while True:
+        swap = next(((child, rec) for child, recs in incoming.items() if child not in seen
+                     for rec in recs if rec[-1] in seen), None)
+        if swap is None:
+            return parent_of  # any link still cut off is reported as a cycle by the caller
+        parent_of[swap[0]] = swap[1]
+        seen = reached()
+
+
+def _where(el, label) -> str:
+    n = _xml.line(el)
+    return f"{_xml.file_of(el, label)}{f':{n}' if n else ''}"
+
+
+def _frame_with_z(a: np.ndarray) -> np.ndarray:
+    """A rotation whose z column is the unit vector ``a`` (a loop joint's axis in its frame)."""
+    a = a / np.linalg.norm(a)
+    helper = _X if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, a)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(a, x), a])
+
+
+def _loop_closures(r: _Reader, loops, T_link) -> list:
+    """A loop joint becomes a ``joint`` closure between its parent and child links, the
+    anchors being its joint frame (turned so that z is its axis) in each link's frame: the
+    anchors coincide at the file's configuration, q = 0 (docs/mechanisms.md)."""
+    from .equality import Closure
+
+    out = []
+    for el, scope, me, jname, jtype, names, parent in loops:
+        child = r.link_of(names["child"], el)
+        if jtype not in _LOOP_TYPES:
+            raise r.error(el, f"a loop joint of type {jtype!r} is not supported (its child {child!r} already has a "
+                              f"parent joint; loop joints may be {', '.join(_LOOP_TYPES)})")
+        T_joint = np.array(r.world_pose(jname))
+        R_J = T_joint[:3, :3]
+        if jtype in ("revolute", "continuous", "prismatic"):
+            a_world, _ = r.axis(el, "axis", scope, me, jname)
+            T_joint[:3, :3] = R_J @ _frame_with_z(R_J.T @ a_world)
+        elif jtype in ("universal", "revolute2"):
+            # JOINT_ROWS' universal: anchor a's x (the parent's axis) stays across anchor b's y (axis2).
+            a1, _ = r.axis(el, "axis", scope, me, jname)
+            a2, _ = r.axis(el, "axis2", scope, me, jname)
+            u1, u2 = R_J.T @ a1, R_J.T @ a2
+            if abs(u1 @ u2) > 1e-9:
+                raise r.error(el, f"a {jtype} loop joint needs <axis> and <axis2> at right angles "
+                                  f"(their cosine is {u1 @ u2:.3g})")
+            T_joint[:3, :3] = R_J @ np.column_stack([u1, u2, np.cross(u1, u2)])
+        T_parent = T_link[parent]
+        out.append((_xml.line(el) or 0, Closure(
+            jname, "joint", parent, child, _inv(T_parent) @ T_joint, _inv(T_link[child]) @ T_joint,
+            source=_where(el, r.label), joint_type=_LOOP_TYPES[jtype])))
+    return out
+
+
+def _gearbox_closures(r: _Reader, gearboxes, parent_of) -> list:
+    """A ``gearbox`` joint as a ``coupling`` closure (docs/sdf.md): SDFormat's
+    ``theta_2 = -gearbox_ratio * theta_1``, theta_1 the parent link's angle from the
+    reference body about ``<axis>``, theta_2 the child link's about ``<axis2>``. Each
+    angle is the coordinate of the tree joint that hangs that link from the reference
+    body (signed by the axes' directions), so the closure reads
+    ``q_child_joint = -ratio s1 s2 q_parent_joint``."""
+    from .equality import Closure
+
+    out = []
+    for el, scope, me, jname, jtype, names, parent, child in gearboxes:
+        ref_el = el.find("gearbox_reference_body")
+        if ref_el is None or not (ref_el.text or "").strip():
+            raise r.error(el, "a gearbox joint needs <gearbox_reference_body>")
+        ref = r.link_of(r.scoped(scope, ref_el.text.strip(), ref_el), ref_el)
+        ratio_el = el.find("gearbox_ratio")
+        ratio = 1.0 if ratio_el is None else _xml.number((ratio_el.text or "").strip(),
+                                                          _xml.where(ratio_el, r.label), SDFError)
+        signs, joints = [], []
+        for link, tag in ((parent, "axis"), (child, "axis2" if el.find("axis2") is not None else "axis")):
+            tree = parent_of.get(link)
+            if tree is None or tree[-1] != ref or tree[4] not in ("revolute", "continuous"):
+                raise r.error(el, f"gearbox: link {link!r} must hang from the reference body {ref!r} by a revolute "
+                                  f"joint (its tree joint is {tree[3] if tree else None!r})")
+            a_gear, _ = r.axis(el, tag, scope, me, jname)
+            a_joint, _ = r.axis(tree[0], "axis", tree[1], tree[2], tree[3])
+            cos = float(a_gear @ a_joint)
+            if abs(abs(cos) - 1) > 1e-9:
+                raise r.error(el, f"gearbox: <{tag}> is not along joint {tree[3]!r}'s axis (cosine {cos:.6g})")
+            signs.append(math.copysign(1.0, cos))
+            joints.append(tree[3])
+        c1 = -ratio * signs[0] * signs[1]
+        out.append((_xml.line(el) or 0, Closure(jname, "coupling", joints=(joints[1], joints[0]),
+                                                polycoef=(0.0, c1, 0.0, 0.0, 0.0), q_ref=(0.0, 0.0),
+                                                source=_where(el, r.label))))
+    return out
+
+
+def _ball_constraints(r: _Reader, T_link) -> list:
+    """Drake's ``<drake:ball_constraint>`` (body_A, body_B, p_AP, p_BQ as element text):
+    a ``point`` closure, P on body A coinciding with Q on body B."""
+    from .equality import Closure
+
+    out = []
+    for k, (el, scope) in enumerate(r.balls):
+        parts = {}
+        for tag in ("body_A", "body_B", "p_AP", "p_BQ"):
+            sub = el.find(f"drake:ball_constraint_{tag}")
+            if sub is None or not (sub.text or "").strip():
+                raise r.error(el, f"a ball constraint needs <drake:ball_constraint_{tag}>")
+            text = sub.text.strip()
+            if tag.startswith("body"):
+                name = r.scoped(scope, text, sub)
+                if name != "world" and name not in r.links:
+                    raise r.error(sub, f"names no link: {text!r}")
+                parts[tag] = name
+            else:
+                parts[tag] = _xml.floats(text, 3, _xml.where(sub, r.label), SDFError)
+        T_a, T_b = np.eye(4), np.eye(4)
+        T_a[:3, 3], T_b[:3, 3] = parts["p_AP"], parts["p_BQ"]
+        out.append((_xml.line(el) or 0, Closure(el.get("name") or f"ball_constraint{k}", "point", parts["body_A"],
+                                                parts["body_B"], T_a, T_b, source=_where(el, r.label))))
+    return out

@@ -421,7 +421,37 @@ def parse_urdf(source: str | bytes | os.PathLike) -> KinematicTree:
 
     root_link = _check_tree(ctx, links, joints)
     joints = _resolve_mimics(ctx, joints)
-    return KinematicTree(name=name, source=label, links=tuple(links), joints=tuple(joints), root=root_link)
+    closures = _ball_constraints(root, label, links)
+    return KinematicTree(name=name, source=label, links=tuple(links), joints=tuple(joints), root=root_link,
+                         closures=closures)
+
+
+def _ball_constraints(root: ET.Element, label: str, links: list[str]) -> tuple:
+    """Drake's ``<drake:ball_constraint>`` (children ``drake:ball_constraint_body_A/B``
+    with ``name=``, ``drake:ball_constraint_p_AP/p_BQ`` with ``value=``, as Drake's URDF
+    parser reads them): a ``point`` closure, P on body A coinciding with Q on body B
+    (docs/mechanisms.md)."""
+    from .equality import Closure
+
+    out = []
+    for k, el in enumerate(root.findall("drake:ball_constraint")):
+        parts = {}
+        for tag, key in (("body_A", "name"), ("body_B", "name"), ("p_AP", "value"), ("p_BQ", "value")):
+            sub = el.find(f"drake:ball_constraint_{tag}")
+            if sub is None or sub.get(key) is None:
+                raise URDFError(f"{_xml.where(el, label)}: needs <drake:ball_constraint_{tag} {key}=...>")
+            if key == "name":
+                if sub.get(key) not in links:
+                    raise URDFError(f"{_xml.where(sub, label)}: names no link: {sub.get(key)!r}")
+                parts[tag] = sub.get(key)
+            else:
+                parts[tag] = _xml.floats(sub.get(key), 3, _xml.where(sub, label), URDFError)
+        T_a, T_b = np.eye(4), np.eye(4)
+        T_a[:3, 3], T_b[:3, 3] = parts["p_AP"], parts["p_BQ"]
+        n = _xml.line(el)
+        out.append(Closure(el.get("name") or f"ball_constraint{k}", "point", parts["body_A"], parts["body_B"],
+                           T_a, T_b, source=f"{_xml.file_of(el, label)}{f':{n}' if n else ''}"))
+    return tuple(out)
 
 
 def __getattr__(name: str):
