@@ -307,3 +307,18 @@ def test_hidden_node_name_collision_is_refused():
     tree = parse_sdf(SCREWS.replace('<link name="base">', '<link name="nut/s">' + I + '</link><link name="base">'))
     with pytest.raises(SDFError, match=r"joint 's': the screw joint's hidden node 'nut/s' is a link name"):
         build_model(tree, error=SDFError)
+
+
+def test_harness_records_skips_for_peers_without_screw_joints():
+    """A screw joint comes from an SDF file, which the harness's peers do not
+    read: each is a recorded skip before any joint is looked at, and ours loads."""
+    from pathlib import Path
+
+    from finite_screw.validation.harness import run_validation
+
+    path = Path(__file__).resolve().parents[1] / "robots" / "sdf" / "lead_screws_1_10.sdf"
+    peers = ("pinocchio", "pytorch-kinematics", "mujoco", "drake")
+    result = run_validation([str(path)], configs=4, seed=0, peers=peers)
+    assert not result.load_failures
+    assert {s.system for s in result.skipped} == set(peers)
+    assert all("not sdf" in s.reason for s in result.skipped)

@@ -20,7 +20,8 @@ ball joint is *articulated*; on each of those:
 :data:`PROBES` are one small model per MJCF feature, run through the same
 comparisons, so that each peer defect is pinned on the feature that shows it.
 The URDF files these packages ship are read by us and by Pinocchio and
-compared link by link (:func:`urdf_row`); the SDF files of the packages and of
+compared link by link (:func:`urdf_row`); the SDF files of the packages, of
+example-robot-data, of robots/sdf/ (one per SDFormat rule, docs/sdf.md) and of
 the drake wheel by us and by Drake (:func:`sdf_rows`). Results:
 ``results/corpus_agreement.{json,md}``, written atomically. ``make validate``
 runs it (``make corpus`` installs the packages).
@@ -60,7 +61,7 @@ from .adapters.mujoco_peer import version as mujoco_version
 from .adapters.pinocchio_peer import PinocchioURDFPoses
 from .adapters.pinocchio_peer import mjcf_agreement as pinocchio_mjcf
 from .adapters.pytorch_kinematics_peer import mjcf_agreement as pytorch_kinematics_mjcf
-from .corpus_files import INSTALL, PACKAGES, find_files, model_features, package_dir, sdf_files
+from .corpus_files import INSTALL, PACKAGES, find_files, model_features, own_sdf_dir, package_dir, sdf_files
 from .corpus_report import JAC_TOL, POSE_TOL, attribute, categories, markdown, scientific, summary
 
 __all__ = ["PACKAGES", "POSE_TOL", "JAC_TOL", "PROBES", "PEER_READERS", "MujocoModel", "compare_ours",
@@ -159,7 +160,7 @@ def sdf_rows(path: Path, configs: int, rng) -> list[dict]:
     """Our SDF reader against Drake, every model of the file, link poses."""
     from finite_screw import Robot
 
-    label = str(path).split("site-packages/")[-1]
+    label = f"robots/sdf/{path.name}" if path.parent == own_sdf_dir() else str(path).split("site-packages/")[-1]
     if not drake_installed():
         return [{"file": label, "status": "drake not installed"}]
     try:
@@ -172,12 +173,16 @@ def sdf_rows(path: Path, configs: int, rng) -> list[dict]:
     for name in names:
         row = {"file": label, "model": name}
         try:
-            robot = Robot.from_sdf(path, model=name)
+            with warnings.catch_warnings(record=True) as caught:  # our SDFWarnings: leniency, said (docs/sdf.md)
+                warnings.simplefilter("always")
+                robot = Robot.from_sdf(path, model=name)
         except Exception as e:
             row.update(status="not loaded by us", reason=short_reason(e))
             rows.append(row)
             continue
         row.update(nq=robot.nq, links=len(robot.frame_names) - 1)
+        if caught:
+            row["warnings"] = [str(w.message).rsplit("/", 1)[-1][:200] for w in caught]  # file:line: element: ...
         worst = 0.0
         try:
             for c in range(configs + 1):

@@ -63,10 +63,30 @@ def find_files(package: str) -> dict[str, list[Path]]:
 
 
 def sdf_files() -> list[Path]:
-    """SDF files of the corpus packages and of the drake wheel."""
+    """SDF files of the corpus packages, of example-robot-data, finite-screw's
+    own (robots/sdf/: one per SDFormat version rule and joint type, docs/sdf.md)
+    and of the drake wheel."""
     from .adapters.drake_peer import bundled_sdf_files
 
-    return [p for package in PACKAGES for p in find_files(package)["sdf"]] + bundled_sdf_files()
+    return ([p for package in PACKAGES for p in find_files(package)["sdf"]] + _erd_sdf_files()
+            + sorted(own_sdf_dir().glob("*.sdf")) + bundled_sdf_files())
+
+
+def own_sdf_dir() -> Path:
+    """robots/sdf/ (installed as ``finite_screw.robot_data``)."""
+    spec = importlib.util.find_spec("finite_screw.robot_data")
+    return Path(list(spec.submodule_search_locations)[0]) / "sdf"
+
+
+def _erd_sdf_files() -> list[Path]:
+    """example-robot-data's SDF files (cassie's), none when it is not installed."""
+    from finite_screw.errors import RobotDataNotFoundError
+    from finite_screw.registry import examples_robot_data_dir
+
+    try:
+        return sorted(examples_robot_data_dir().rglob("*.sdf"))
+    except RobotDataNotFoundError:
+        return []
 
 
 def model_texts(path: Path, seen=None) -> list[str]:

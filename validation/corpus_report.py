@@ -159,11 +159,22 @@ def markdown(result: dict) -> str:
         extra += f", Pinocchio: {r['pinocchio']}" if "pinocchio" in r else ""
         warn = f" (our warnings: {'; '.join(r['warnings'])})" if r.get("warnings") else ""
         out.append(f"- `{r['file'].split('site-packages/')[-1]}`: {r['status']}{extra}{warn}")
-    out += ["", "## SDF files (the corpus packages' and the drake wheel's), ours vs Drake, link poses", ""]
+    out += ["", "## SDF files (the corpus packages', example-robot-data's, robots/sdf/ and the drake wheel's), "
+            "ours vs Drake, link poses", ""]
     if not result["sdf"]:
         out.append("None found.")
     for r in result["sdf"]:
         extra = f", worst {r['pose']:.1e}" if "pose" in r else ""
         extra += f": {r['reason']}" if "reason" in r else ""
-        out.append(f"- `{r['file']}` model `{r.get('model')}`: {r['status']}{extra}")
+        warn = f" (our warnings: {len(r['warnings'])}, e.g. {r['warnings'][0]})" if r.get("warnings") else ""
+        out.append(f"- `{r['file']}` model `{r.get('model')}`: {r['status']}{extra}{warn}")
+    if result["sdf"]:
+        agree = [r for r in result["sdf"] if r["status"] == "agrees"]
+        by_status: dict[str, int] = {}
+        for r in result["sdf"]:
+            by_status[r["status"]] = by_status.get(r["status"], 0) + 1
+        worst = f", worst {max(r['pose'] for r in agree):.1e}" if agree else ""
+        out += ["", f"SDF corpus: {len({r['file'] for r in result['sdf']})} files, {len(result['sdf'])} models; "
+                f"{len(agree)} agree with Drake{worst}; "
+                + ", ".join(f"{n} {status}" for status, n in sorted(by_status.items()) if status != "agrees") + "."]
     return "\n".join(out) + "\n"
