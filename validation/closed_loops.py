@@ -234,16 +234,16 @@ def sweep_cassie(name: str, path: Path, n: int, seed: int) -> list[dict]:
     rows.append(_row(name, "efc_pos at our q", "mujoco", None, skip="MuJoCo reads no SDF"))
     rows.append(_row(name, "constraint residuals at our q", "pinocchio", None,
                      skip="Pinocchio's pip wheel has no SDF reader"))
-    from .adapters.drake_sdf_tree import drake_link_poses, drake_tree
+    from .adapters.drake_peer import drake_tree_link_poses, drake_tree_without_loops
 
     try:
-        plant = drake_tree(path, robot)
+        plant = drake_tree_without_loops(path, robot)
     except Exception as exc:
         return rows + [_row(name, "link poses (loops removed) vs ours", "drake", None, skip=_reason(exc))]
     links = [f for f, role in zip(robot.frame_names, robot.frame_roles) if role == "link" and f != "world"]
     pose = loop = 0.0
     for q in res.q[: min(n, 100)]:  # Drake's context calls cost ~ms: 100 configurations suffice
-        T_drake = drake_link_poses(plant, robot, q, links)
+        T_drake = drake_tree_link_poses(plant, robot, q, links)
         pose = max(pose, float(np.abs(T_drake - robot.forward_kinematics(q, links)).max()))
         by = dict(zip(links, T_drake))
         by["world"] = np.eye(4)
