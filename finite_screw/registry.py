@@ -66,9 +66,11 @@ __all__ = [
 ]
 
 #: The robot categories an entry's ``kind`` names.
-CATEGORIES = ("arm", "legged", "humanoid", "hand", "mobile_manipulator", "aerial", "other")
+CATEGORIES = ("arm", "legged", "humanoid", "hand", "mobile_manipulator", "aerial", "mechanism", "other")
 FORMATS = ("urdf", "mjcf", "sdf")
 ERD = "example-robot-data"
+#: The package name of the files finite-screw ships itself (robots/, installed as finite_screw.robot_data).
+OURS = "finite-screw"
 #: The corpus packages, with the pip names that install them.
 CORPUS_PACKAGES = {"dm_control": "dm-control", "gymnasium": "gymnasium", "gymnasium_robotics": "gymnasium-robotics",
                    "robosuite": "robosuite", "robosuite_models": "robosuite-models"}
@@ -112,9 +114,14 @@ def _corpus_entries() -> tuple[dict, ...]:
     return tuple(_table().get("corpus", ()))
 
 
+def _mechanism_entries() -> tuple[dict, ...]:
+    """The closed-loop models: ours (robots/mechanisms) and example-robot-data's Cassie SDFs."""
+    return tuple(_table().get("mechanisms", ()))
+
+
 @lru_cache(maxsize=1)
 def _by_name() -> dict[str, dict]:
-    return {row["name"]: row for row in _entries() + _corpus_entries()}
+    return {row["name"]: row for row in _entries() + _corpus_entries() + _mechanism_entries()}
 
 
 def entry(name: str) -> dict:
@@ -129,10 +136,12 @@ def entry(name: str) -> dict:
         raise RobotNotFoundError(name, names()) from None
 
 
-def names(corpus: bool = False) -> list[str]:
+def names(corpus: bool = False, mechanisms: bool = False) -> list[str]:
     """The example-robot-data robots, sorted; ``corpus=True`` adds the corpus
-    packages' robots (installed or not: :func:`model_path` says)."""
-    return sorted(e["name"] for e in _entries() + (_corpus_entries() if corpus else ()))
+    packages' robots (installed or not: :func:`model_path` says);
+    ``mechanisms=True`` the closed-loop models (docs/mechanisms.md)."""
+    rows = _entries() + (_corpus_entries() if corpus else ()) + (_mechanism_entries() if mechanisms else ())
+    return sorted(e["name"] for e in rows)
 
 
 def corpus_package_dir(package: str) -> Path:
@@ -197,6 +206,8 @@ def model_path(name: str) -> Path:
     """The description file (URDF, MJCF or SDF) of robot ``name``."""
     row = entry(name)
     package = row.get("package", ERD)
+    if package == OURS:
+        return Path(os.fspath(importlib.resources.files("finite_screw.robot_data") / row["path"]))
     if package == ERD:
         path = examples_robot_data_dir() / row["path"]
         if not path.is_file():

@@ -259,3 +259,18 @@ def test_entry_is_a_copy_of_the_row():
     assert robots.entry("dmc_cheetah")["format"] == "mjcf"
     with pytest.raises(RobotNotFoundError, match="no_such_robot"):
         robots.entry("no_such_robot")
+
+
+def test_mechanisms_load_with_their_loops():
+    """The closed-loop table: every entry loads by name with its closures, its
+    end effector is one of its frames, and the names are sorted and new."""
+    mech = sorted(set(robots.names(mechanisms=True)) - set(robots.names()))
+    assert mech == sorted(mech) and {"bennett", "cassie", "delta", "fourbar", "prs3", "stewart"} <= set(mech)
+    assert not set(mech) & set(robots.names(corpus=True))
+    for name in mech:
+        robot = robots.load(name)
+        assert robot.closures, name
+        ee = robots.end_effector(name)
+        assert ee is None or ee in robot.frame_names, (name, ee)
+        assert robots.info(name).kind in robots.CATEGORIES
+    assert robots.model_path("fourbar").is_file()  # shipped in finite_screw.robot_data
