@@ -453,6 +453,23 @@ def _null_space(C):
     return np.eye(n) - np.linalg.pinv(C, rcond=1e-10) @ C
 
 
+
+def _result(q, shape, conv_pos, conv_rot, err_pos, err_rot, iterations, frame_pos, frame_rot, residual,
+            closure_tolerance, limits) -> IKResult:
+    """The :class:`IKResult` of flat ``(N * R, ...)`` arrays (numpy or torch), ``shape = (N, R, K)``:
+    converged where every frame and every closure is within tolerance (and, with
+    ``limits``, ``q`` within them)."""
+    N, R, K = shape
+    converged = conv_pos & conv_rot & (residual <= closure_tolerance)
+    if limits is not None:
+        converged &= ((q >= limits[0]) & (q <= limits[1])).all(1)
+    s = (N, R)
+    return IKResult(q=q.reshape(N, R, q.shape[-1]), converged=converged.reshape(s),
+                    converged_pos=conv_pos.reshape(s), converged_rot=conv_rot.reshape(s),
+                    err_pos=err_pos.reshape(s), err_rot=err_rot.reshape(s), iterations=iterations.reshape(s),
+                    frame_err_pos=frame_pos.reshape(s + (K,)), frame_err_rot=frame_rot.reshape(s + (K,)),
+                    closure_residual=residual.reshape(s))
+
 def solve_ik(robot: Robot, frame, target, *, q_init=None, restarts: int = 8, max_iterations: int = 100,
              pos_tolerance: float = 1e-3, rot_tolerance: float = 1e-2, damping: float = 1e-9,
              lm_damping: float = 0.1, lr: float = 1.0, position_weight=1.0, orientation_weight=1.0,
@@ -563,14 +580,10 @@ def solve_ik(robot: Robot, frame, target, *, q_init=None, restarts: int = 8, max
             its += 1
     if cfun is not None:
         residual = np.linalg.norm(cfun(q)[0], axis=1)
-    converged = conv_pos & conv_rot & (residual <= closure_tolerance)
-    if cfun is not None and respect_limits:  # the assembly's Newton steps are not clamped
-        converged &= ((q >= lower) & (q <= upper)).all(1)
-    s = (N, R)
-    return IKResult(q=q.reshape(N, R, nq), converged=converged.reshape(s), converged_pos=conv_pos.reshape(s),
-                    converged_rot=conv_rot.reshape(s), err_pos=err_pos.reshape(s), err_rot=err_rot.reshape(s),
-                    iterations=iterations.reshape(s), frame_err_pos=frame_pos.reshape(s + (K,)),
-                    frame_err_rot=frame_rot.reshape(s + (K,)), closure_residual=residual.reshape(s))
+    # the assembly's Newton steps are not clamped: a loop-closed q is checked against the limits
+    limits = (lower, upper) if cfun is not None and respect_limits else None
+    return _result(q, (N, R, K), conv_pos, conv_rot, err_pos, err_rot, iterations, frame_pos, frame_rot, residual,
+                   closure_tolerance, limits)
 
 
 # ---------------------------------------------------------------------------
@@ -767,11 +780,7 @@ def solve_ik_torch(tr, frame, target, *, q_init=None, restarts: int = 8, max_ite
             iterations[active] += 1
     if cfun is not None:
         residual = torch.as_tensor(np.linalg.norm(cfun(q.cpu().double().numpy())[0], axis=1), **kw)
-    converged = conv_pos & conv_rot & (residual <= closure_tolerance)
-    if cfun is not None and respect_limits:  # the assembly's Newton steps are not clamped
-        converged &= ((q >= lower) & (q <= upper)).all(1)
-    s = (N, R)
-    return IKResult(q=q.reshape(N, R, nq), converged=converged.reshape(s), converged_pos=conv_pos.reshape(s),
-                    converged_rot=conv_rot.reshape(s), err_pos=err_pos.reshape(s), err_rot=err_rot.reshape(s),
-                    iterations=iterations.reshape(s), frame_err_pos=frame_pos.reshape(s + (K,)),
-                    frame_err_rot=frame_rot.reshape(s + (K,)), closure_residual=residual.reshape(s))
+    # the assembly's Newton steps are not clamped: a loop-closed q is checked against the limits
+    limits = (lower, upper) if cfun is not None and respect_limits else None
+    return _result(q, (N, R, K), conv_pos, conv_rot, err_pos, err_rot, iterations, frame_pos, frame_rot, residual,
+                   closure_tolerance, limits)

@@ -79,6 +79,21 @@ def kernels():
             return True
 
         @numba.njit(cache=True, nogil=True)
+        def _cholesky_solve(L, rhs, y, x):  # pragma: no cover - compiled
+            # L L^T x = rhs: L y = rhs, then L^T x = y (y is scratch)
+            k = L.shape[0]
+            for i in range(k):
+                s = rhs[i]
+                for t in range(i):
+                    s -= L[i, t] * y[t]
+                y[i] = s / L[i, i]
+            for i in range(k - 1, -1, -1):
+                s = y[i]
+                for t in range(i + 1, k):
+                    s -= L[t, i] * x[t]
+                x[i] = s / L[i, i]
+
+        @numba.njit(cache=True, nogil=True)
         def spd_solve(G, rhs, out, bad):  # pragma: no cover - compiled
             B, k, _ = G.shape
             L = np.zeros((k, k))
@@ -87,16 +102,7 @@ def kernels():
                 if not _cholesky(G[b], L):
                     bad[b] = True
                     continue
-                for i in range(k):  # L y = rhs
-                    s = rhs[b, i]
-                    for t in range(i):
-                        s -= L[i, t] * y[t]
-                    y[i] = s / L[i, i]
-                for i in range(k - 1, -1, -1):  # L^T x = y
-                    s = y[i]
-                    for t in range(i + 1, k):
-                        s -= L[t, i] * out[b, t]
-                    out[b, i] = s / L[i, i]
+                _cholesky_solve(L, rhs[b], y, out[b])
 
         @numba.njit(cache=True, nogil=True)
         def spd_solve_wide(G, rhs, J, out, bad):  # pragma: no cover - compiled
@@ -110,16 +116,7 @@ def kernels():
                 if not _cholesky(G[b], L):
                     bad[b] = True
                     continue
-                for i in range(k):  # L y = rhs
-                    s = rhs[b, i]
-                    for t in range(i):
-                        s -= L[i, t] * y[t]
-                    y[i] = s / L[i, i]
-                for i in range(k - 1, -1, -1):  # L^T x = y
-                    s = y[i]
-                    for t in range(i + 1, k):
-                        s -= L[t, i] * x[t]
-                    x[i] = s / L[i, i]
+                _cholesky_solve(L, rhs[b], y, x)
                 for j in range(n):
                     out[b, j] = 0.0
                 for t in range(k):
