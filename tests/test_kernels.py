@@ -1013,3 +1013,33 @@ def test_any_thread_count_gives_the_serial_bits(split_everything, n):
         assert threads_module._helper_pool()[1] == n - 1
     finally:
         settings.set_threads(None)
+
+
+@needs_numba
+@pytest.mark.parametrize("case", ("pr2", "a1:floating", "tree_all_types"))
+def test_lane_block_poses_match_matrix_product_reference(case):
+    """FK in lane blocks (two full blocks and a short one), returned and into
+    ``out=`` (batch- and frame-major, with ordinary and streaming stores:
+    each a write loop of its own), against 4x4 products: each lane's pose,
+    kept in the block's padded rows (``kernels._T_ROW``), lands in its own
+    configuration's slots, for many frames too (pr2)."""
+    from finite_screw.evaluators.numba import NumbaEvaluator
+
+    robot, tree, mimic, floating = load(case)
+    Q = configurations(robot, tree, 2 * LANES + 3, "special", seed=5)
+    results = [NumbaEvaluator(robot.model, threads=False).forward_kinematics(Q)]  # the lean call
+    shape = results[0].shape
+    for stream in (False, "always"):
+        evaluator = NumbaEvaluator(robot.model, stream=stream, threads=False)
+        settings.set_stream_min_bytes(1)  # a caller's out= of any size is then streamed (stream != False)
+        try:
+            for out in (np.full(shape, np.nan),
+                        np.full((shape[1], shape[0], 4, 4), np.nan).transpose(1, 0, 2, 3)):
+                results.append(evaluator.forward_kinematics(Q, None, out))
+        finally:
+            settings.set_stream_min_bytes(None)
+    for n in (0, LANES - 1, LANES, 2 * LANES + 2):
+        ref = reference_fk(robot, tree, Q[n], mimic, floating)
+        for f, name in enumerate(robot.frame_names):
+            for got in results:
+                assert np.abs(got[n, f] - ref[name]).max() <= 1e-12, (case, n, name)

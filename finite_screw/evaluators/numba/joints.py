@@ -73,31 +73,24 @@ def _n_velocities(kind):
 
 
 @_jit
-def _floating(x, y, z, qx, qy, qz, qw):
-    """``(G, status)`` of ``[x y z qx qy qz qw]`` (the quaternion normalised)."""
-    s, status = _unit_quaternion(qx, qy, qz, qw)
-    return _rigid_h(x, y, z, qw * s, qx * s, qy * s, qz * s), status
+def _floating(q, k):
+    """``(G, status)`` of ``q[k:k+7] = [x y z qx qy qz qw]`` (the quaternion normalised)."""
+    s, status = _unit_quaternion(q[k + 3], q[k + 4], q[k + 5], q[k + 6])
+    return _rigid_h(q[k], q[k + 1], q[k + 2], q[k + 6] * s, q[k + 3] * s, q[k + 4] * s, q[k + 5] * s), status
 
 
 @_jit
-def _planar(x, y, theta, poly):
-    """``(G, status)`` of ``[x y theta]``: a rotation theta about z, then the translation (x, y)."""
-    c, s2 = _sincos_half(theta, poly)
-    return _rigid_h(x, y, 0.0, c, 0.0, 0.0, s2 / 2), _OK
+def _planar(q, k, poly):
+    """``(G, status)`` of ``q[k:k+3] = [x y theta]``: a rotation theta about z, then the translation (x, y)."""
+    c, s2 = _sincos_half(q[k + 2], poly)
+    return _rigid_h(q[k], q[k + 1], 0.0, c, 0.0, 0.0, s2 / 2), _OK
 
 
 @_jit
-def _ball(qx, qy, qz, qw):
-    """``(G, status)`` of ``[qx qy qz qw]`` (normalised): a rotation about the motion frame's origin."""
-    s, status = _unit_quaternion(qx, qy, qz, qw)
-    return _rigid_h(0.0, 0.0, 0.0, qw * s, qx * s, qy * s, qz * s), status
-
-
-@_jit
-def _in_motion_frame(K_inv, G, K):
-    """``K G K^-1``, a multi-DoF joint's screw from its motion ``G``, as the
-    numpy ``joint_h`` forms it (the same products), renormalised."""
-    return _normalize(_product(_product(K_inv, G), K))
+def _ball(q, k):
+    """``(G, status)`` of ``q[k:k+4] = [qx qy qz qw]`` (normalised): a rotation about the motion frame's origin."""
+    s, status = _unit_quaternion(q[k], q[k + 1], q[k + 2], q[k + 3])
+    return _rigid_h(0.0, 0.0, 0.0, q[k + 3] * s, q[k] * s, q[k + 1] * s, q[k + 2] * s), status
 
 
 @_jit
@@ -105,12 +98,12 @@ def _multi_dof_h(q, k, P, i, kind, poly):
     """``(h, status)``: a multi-DoF joint's screw ``K G(q) K^-1`` (the numpy
     ``joint_h``), from its coordinates ``q[k:]``; ``P`` the packed parameters."""
     if kind == PLANAR:
-        G, status = _planar(q[k], q[k + 1], q[k + 2], poly)
+        G, status = _planar(q, k, poly)
     elif kind == FLOATING:
-        G, status = _floating(q[k], q[k + 1], q[k + 2], q[k + 3], q[k + 4], q[k + 5], q[k + 6])
+        G, status = _floating(q, k)
     else:  # BALL
-        G, status = _ball(q[k], q[k + 1], q[k + 2], q[k + 3])
-    return _in_motion_frame(_row(P, i, _KINV, 8), G, _row(P, i, _K, 8)), status
+        G, status = _ball(q, k)
+    return _normalize(_product(_product(_row(P, i, _KINV, 8), G), _row(P, i, _K, 8))), status
 
 
 @_jit

@@ -10,12 +10,11 @@ from __future__ import annotations
 import numpy as np
 from numba import float64, int64
 
-from ...model import FIXED, FLOATING, PLANAR
+from ...model import FIXED
 from .algebra import _expressed, _joint_product, _moved, _normalize, _pose, _product, _times_M
 from .intrinsics import _store_fence, _stream_store
-from .joints import (_ball, _basis_twist, _floating, _in_motion_frame, _is_one_dof, _multi_dof_h, _n_velocities,
-                     _one_dof, _one_dof_axis, _one_dof_lanes, _planar)
-from .layout import (_BLOCKS, _COL, _FRAME_MAJOR, _H_POLY, _H_REF, _K, _KINV, _M, _MULT, _NODE, _NONFINITE, _NS,
+from .joints import _basis_twist, _is_one_dof, _multi_dof_h, _n_velocities, _one_dof, _one_dof_axis, _one_dof_lanes
+from .layout import (_BLOCKS, _COL, _FRAME_MAJOR, _H_POLY, _H_REF, _K, _M, _MULT, _NODE, _NONFINITE, _NS,
                      _OFFSET, _OK, _PARENT, _POSE, _QI, _ROW, _SC, _SLOT, _STREAM, _VI, _XI, _KIND, LANES,
                      _jit, _jit_block, _kernel, _row, _unpack)
 
@@ -179,9 +178,9 @@ def _set_lane(Hi, b, h):
 
 
 @_jit
-def _set_pose(S, row, b, R, p):
-    """Rows row .. row+11 of S: the 3x4 block [R p], row-major (row a constant)."""
-    L = LANES
+def _set_pose(S, row, b, R, p, L):
+    """Rows row .. row+11 of S (rows of L values): the 3x4 block [R p],
+    row-major (row a constant)."""
     o = row * L
     S[o + b], S[o + L + b], S[o + 2 * L + b], S[o + 3 * L + b] = R[0], R[1], R[2], p[0]
     S[o + 4 * L + b], S[o + 5 * L + b], S[o + 6 * L + b], S[o + 7 * L + b] = R[3], R[4], R[5], p[1]
@@ -209,30 +208,14 @@ def _scratch_block(N):
 
 
 @_jit_block
-def _multi_dof_lanes(Qt, nb, i, p, kind, k, P, H, poly):
-    """A multi-DoF joint over the lanes: ``h_chain = K G(q) K^-1 △
-    h_chain[parent]``, its coordinates read from the block's lane-last q
-    ``Qt``. One loop per kind, so that each vectorizes (lane by lane, a
-    floating base cost talos_reduced's chain as much as its 38 revolute
-    joints together). Returns a status code."""
-    L, status = LANES, _OK
-    Hi, Hp = H[i], H[p]
-    K_inv, K = _row(P, i, _KINV, 8), _row(P, i, _K, 8)
-    q = Qt[k * L:]
-    if kind == FLOATING:
-        for b in range(nb):
-            G, st = _floating(q[b], q[L + b], q[2 * L + b], q[3 * L + b], q[4 * L + b], q[5 * L + b], q[6 * L + b])
-            status = max(status, st)
-            _set_lane(Hi, b, _product(_in_motion_frame(K_inv, G, K), _lane(Hp, b)))
-    elif kind == PLANAR:
-        for b in range(nb):
-            G, st = _planar(q[b], q[L + b], q[2 * L + b], poly)
-            _set_lane(Hi, b, _product(_in_motion_frame(K_inv, G, K), _lane(Hp, b)))
-    else:  # BALL
-        for b in range(nb):
-            G, st = _ball(q[b], q[L + b], q[2 * L + b], q[3 * L + b])
-            status = max(status, st)
-            _set_lane(Hi, b, _product(_in_motion_frame(K_inv, G, K), _lane(Hp, b)))
+def _multi_dof_lanes(Q, b0, nb, i, p, kind, k, P, H, poly):
+    """A multi-DoF joint, one lane at a time (rare joints, not vectorized):
+    ``h_chain = K G(q) K^-1 △ h_chain[parent]``. Returns a status code."""
+    status = _OK
+    for b in range(nb):
+        h, s = _multi_dof_h(Q[b0 + b], k, P, i, kind, poly)
+        status = max(status, s)
+        _set_lane(H[i], b, _product(h, _lane(H[p], b)))
     return status
 
 
@@ -268,33 +251,43 @@ def _chain_block(Q, b0, nb, plan, P, H, S, Qt, poly):
                 c, s2 = S[_SC * LANES + b], S[(_SC + 1) * LANES + b]
                 _set_lane(Hi, b, _joint_product(c, s2, xi, _lane(Hp, b)))
         else:
-            status = max(status, _multi_dof_lanes(Qt, nb, i, p, kind, k, P, H, poly))
+            status = max(status, _multi_dof_lanes(Q, b0, nb, i, p, kind, k, P, H, poly))
     return status
 
 
 # ---------------------------------------------------------------------- FK and Jacobian of a range
+# A block's FK poses T are lane-last too, in rows of _T_ROW values: LANES
+# and one cache line more. The write loops read one configuration's poses,
+# 12 values per frame, one from each row; at rows of LANES doubles (256
+# bytes) those fall in a quarter of the sets of a 32 KiB 8-way L1 (128
+# lines), so from 11 frames up (allegro_right's 21, talos_reduced's 60)
+# each configuration evicted the next one's lines. 320 bytes spread them
+# over all sets (allegro_right, batch 1e4: the write loop 1.5x, the FK
+# call 1.3x faster).
+_T_ROW = LANES + 8
+
 
 
 @_jit
 def _write_rows(flat, T, b0, nb, K, step_b, step_k):
-    """A block's poses (lane-last in ``T``) into ``out``'s rows: the 4x4
+    """A block's poses (lane-last in ``T``, rows of ``_T_ROW``) into ``out``'s rows: the 4x4
     matrix of configuration ``b``, slot ``k`` at ``flat[b * step_b + k *
     step_k]`` (``(K * 16, 16)`` batch-major, ``(16, B * 16)`` frame-major),
     in the order of ``out``'s memory (``evaluator``'s docstring, Output layout)."""
     if step_b < step_k:
         for slot in range(K):
             for b in range(nb):
-                _write_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * LANES + b)
+                _write_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * _T_ROW + b)
     else:
         for b in range(nb):
             for slot in range(K):
-                _write_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * LANES + b)
+                _write_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * _T_ROW + b)
 
 
 @_jit
 def _write_pose(flat, o, T, t):
     for e in range(12):
-        flat[o + e] = T[t + e * LANES]
+        flat[o + e] = T[t + e * _T_ROW]
     flat[o + 12], flat[o + 13], flat[o + 14], flat[o + 15] = 0.0, 0.0, 0.0, 1.0
 
 
@@ -306,17 +299,17 @@ def _write_rows_streaming(flat, T, b0, nb, K, step_b, step_k):
     if step_b < step_k:
         for slot in range(K):
             for b in range(nb):
-                _stream_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * LANES + b)
+                _stream_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * _T_ROW + b)
     else:
         for b in range(nb):
             for slot in range(K):
-                _stream_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * LANES + b)
+                _stream_pose(flat, (b0 + b) * step_b + slot * step_k, T, slot * 12 * _T_ROW + b)
 
 
 @_jit
 def _stream_pose(flat, o, T, t):
     for e in range(12):
-        _stream_store(flat, o + e, T[t + e * LANES])
+        _stream_store(flat, o + e, T[t + e * _T_ROW])
     _stream_store(flat, o + 12, 0.0)
     _stream_store(flat, o + 13, 0.0)
     _stream_store(flat, o + 14, 0.0)
@@ -346,7 +339,7 @@ def _fk_range(Q, start, stop, m, out, mode):
     stream = (mode & _STREAM) != 0
     K = out.shape[0] if frame_major else out.shape[1]
     step_b, step_k = (16, out.shape[1] * 16) if frame_major else (K * 16, 16)
-    T = np.empty(K * 12 * LANES)  # a block's poses, lane-last
+    T = np.empty(K * 12 * _T_ROW)  # a block's poses, lane-last
     flat = out.reshape(out.size)
     H, S = _scratch_block(N)
     Qt = np.zeros(Q.shape[1] * LANES)
@@ -358,16 +351,16 @@ def _fk_range(Q, start, stop, m, out, mode):
             if slot < 0:
                 continue
             Mi = _row(P, int(plan[r, _NODE]), _M, 12)
-            row, Ts = int(plan[r, _ROW]), T[slot * 12 * LANES:(slot + 1) * 12 * LANES]
+            row, Ts = int(plan[r, _ROW]), T[slot * 12 * _T_ROW:(slot + 1) * 12 * _T_ROW]
             if row == N:  # below the root's fixed joints: T(identity) @ M = M, exactly
                 for b in range(nb):
-                    _set_pose(Ts, 0, b, Mi[0:3] + Mi[4:7] + Mi[8:11], (Mi[3], Mi[7], Mi[11]))
+                    _set_pose(Ts, 0, b, Mi[0:3] + Mi[4:7] + Mi[8:11], (Mi[3], Mi[7], Mi[11]), _T_ROW)
                 continue
             Hi = H[row]
             for b in range(nb):  # T_world_i = T(h_chain) @ M_i
                 R, p = _pose(_lane(Hi, b))
                 Rf, pf = _times_M(R, p, Mi)
-                _set_pose(Ts, 0, b, Rf, pf)
+                _set_pose(Ts, 0, b, Rf, pf, _T_ROW)
         if stream:
             _write_rows_streaming(flat, T, b0, nb, K, step_b, step_k)
         else:
@@ -416,7 +409,7 @@ def _jacobian_range(Q, start, stop, m, out, mode, pose):
         for b in range(nb):  # the frame's pose, for the reference
             R, p = _pose(_lane(Hf, b))
             Rf, pf = _times_M(R, p, Mf)
-            _set_pose(S, _POSE, b, Rf, pf)
+            _set_pose(S, _POSE, b, Rf, pf, LANES)
         if with_pose:
             for b in range(nb):
                 Rf, pf = _get_pose(S, _POSE, b)
