@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 FS     := $(VENV)/bin/finite-screw
 STAMP  := $(VENV)/.installed
 
-.PHONY: install test validate bench sweep-tests clean corpus
+.PHONY: install test validate bench sweep-tests clean corpus peers
 
 install: $(STAMP)
 
@@ -37,7 +37,15 @@ $(CORPUS_STAMP): $(STAMP)
 	$(PY) -m pip install -q --no-deps dm-control gymnasium-robotics gymnasium robosuite robosuite-models
 	touch $(CORPUS_STAMP)
 
-validate: $(STAMP) $(CORPUS_STAMP)
+# The scoreboard's peers (pybullet, roboticstoolbox, kinpy, ikpy, yourdfpy, urchin,
+# pytransform3d, mjx: docs/peers.md), for validate and bench only; torch stays the CPU build.
+PEERS_STAMP := $(VENV)/.peers
+peers: $(PEERS_STAMP)
+$(PEERS_STAMP): $(STAMP)
+	$(PY) -m pip install -q -e '.[peers]' torch==2.13.0
+	touch $(PEERS_STAMP)
+
+validate: $(STAMP) $(CORPUS_STAMP) $(PEERS_STAMP)
 	$(FS) validate --robots all --configs 1000 --peers pinocchio,pytorch-kinematics,mujoco,drake --jobs 2 --out results
 	$(PY) -m finite_screw.validation.core_residuals --cases 100000 --seed 0 --out results
 	$(PY) -m finite_screw.validation.float32_error --out results
@@ -45,9 +53,13 @@ validate: $(STAMP) $(CORPUS_STAMP)
 	$(PY) -m finite_screw.validation.corpus --configs 20 --out results
 	$(PY) -m finite_screw.validation.second_order --configs 1000 --out results
 	$(PY) -m finite_screw.validation.closed_loops --out results
+	# Every installed peer on every robot; its exit code flags the libraries' own defects
+	# (yourdfpy's), which the scoreboard attributes: the scoreboard fails on an unattributed one.
+	$(FS) validate --robots all --configs 100 --peers all --jobs 2 --out results/scoreboard || true
+	$(PY) -m finite_screw.validation.scoreboard --out results --sweep results/scoreboard
 	$(PY) -m finite_screw.validation.summarize
 
-bench: $(STAMP)
+bench: $(STAMP) $(PEERS_STAMP)
 	$(FS) bench --out results
 	$(PY) -m finite_screw.validation.summarize
 

@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import pytest
+
 from peer_probes import PROBES, agrees_with_pinocchio, need
 
 
@@ -19,6 +21,7 @@ def test_jax_defaults_to_float32_and_put_model_keeps_it():
     assert out.stdout.split()[-2:] == ["float32", "float32"]  # after mjx's note on warp
 
 
+@pytest.mark.sweep  # XLA's compile of the batched FK takes minutes on two cores: make validate runs it
 def test_adapter_agrees_with_pinocchio_fk_and_every_jacobian_in_float64():
     need("mujoco.mjx")
     fk, jac = agrees_with_pinocchio("mjx", robot="ur5", configs=8)

@@ -12,7 +12,10 @@ Beside them, the libraries' own inner loops without any adapter work, as
 each adapter's ``native_loops`` gives them: Pinocchio
 ``framesForwardKinematics`` / ``computeFrameJacobian``, MuJoCo
 ``mj_kinematics`` (+ ``mj_comPos`` + ``mj_jacBody``) and Drake
-``SetPositions`` + ``EvalBodyPoseInWorld`` / ``CalcJacobianSpatialVelocity``.
+``SetPositions`` + ``EvalBodyPoseInWorld`` / ``CalcJacobianSpatialVelocity``; the
+scoreboard's peers (docs/peers.md) each through its own batch API where it has one
+(roboticstoolbox ``fkine`` over rows, urchin ``link_fk_batch``, mjx
+``jit(vmap(kinematics))``), its per-configuration calls otherwise.
 
 Timing: in every repeat each row's block is timed once, the rows in a rotated
 order (alternating repeats, so drifts of a shared machine hit every row
@@ -42,7 +45,8 @@ from ._io import write_text_atomic
 __all__ = ["add_arguments", "main", "run", "DEFAULT_ROBOTS", "DEFAULT_PEERS"]
 
 DEFAULT_ROBOTS = ("panda", "ur5", "talos_reduced")
-DEFAULT_PEERS = ("pinocchio", "pytorch-kinematics", "mujoco", "drake")
+#: ``all``: every installed built-in peer, the scoreboard's included (``adapters.installed_peers``).
+DEFAULT_PEERS = ("all",)
 CONFIGS = 64       # configurations per timed block
 REPEATS = 9        # alternating repeats
 REFERENCE = "local_world_aligned"

@@ -32,6 +32,7 @@ from pathlib import Path
 from ._io import write_atomic
 
 __all__ = ["AGREEMENT_FIGURES", "BENCHMARK_FIGURE", "agreement_figure", "agreement_robots_figure",
+           "scoreboard_figure", "write_scoreboard_figure",
            "benchmark_figure", "core_series", "worst_cells", "write_agreement_figures", "write_benchmark_figure", "write_all"]
 
 AGREEMENT_FIGURES = ("agreement.png", "agreement_robots.png")
@@ -449,6 +450,55 @@ def write_benchmark_figure(results) -> Path | None:
     if core is None and second is None and ik is None:
         return None
     return _save(benchmark_figure(core, second, ik), results / BENCHMARK_FIGURE)
+
+
+# --------------------------------------------------------------------------
+# the scoreboard (validation/scoreboard.py)
+
+
+def scoreboard_figure(result: dict):
+    """Two panels, one row per library: its worst FK position, FK rotation and Jacobian
+    errors against finite-screw (log axis; the float64 tolerances drawn), and its fastest
+    FK path's time per configuration at batch 1 and batch 1000 (log axis)."""
+    plt = _pyplot()
+    rows = result["rows"]
+    names = [r["system"] for r in rows]
+    y = list(range(len(rows)))[::-1]
+    fig, (ax_err, ax_t) = plt.subplots(1, 2, figsize=(12, 0.45 * len(rows) + 2.2), sharey=True)
+    floor = 1e-17  # an exact zero, drawn at the axis' floor
+    for k, (key, label) in enumerate((("worst_fk_position", "FK position (m)"),
+                                      ("worst_fk_rotation", "FK rotation (rad)"),
+                                      ("worst_jacobian", "Jacobian"))):
+        xs = [max(_float(r[key]), floor) if r[key] is not None else None for r in rows]
+        ax_err.scatter([x for x in xs if x is not None], [yy + (k - 1) * 0.22 for yy, x in zip(y, xs) if x is not None],
+                       marker="os^"[k], label=label, zorder=3)
+    ax_err.axvline(1e-10, color="tab:red", ls="--", lw=1, label="float64 FK tolerance")
+    ax_err.axvline(1e-9, color="tab:red", ls=":", lw=1, label="float64 Jacobian tolerance")
+    ax_err.set_xscale("log")
+    ax_err.set_xlabel("worst error against finite-screw (finite-screw: against Pinocchio)")
+    ax_err.set_yticks(y, names)
+    ax_err.legend(fontsize=7, loc="lower right")
+    ax_err.grid(True, axis="x", alpha=0.3)
+    speed = result.get("speed", {})
+    for k, batch in enumerate(("1", "1000")):
+        xs = [(speed.get(n, {}).get(batch) or {}).get("s_per_batch") for n in names]
+        per = [x / int(batch) if x else None for x in xs]
+        ax_t.barh([yy + (0.2 if k == 0 else -0.2) for yy, x in zip(y, per) if x],
+                  [x for x in per if x], height=0.38, label=f"batch {batch}")
+    ax_t.set_xscale("log")
+    ax_t.set_xlabel(f"fastest FK path on {speed.get('_robot', 'panda')}: seconds per configuration")
+    ax_t.legend(fontsize=7, loc="lower right")
+    ax_t.grid(True, axis="x", alpha=0.3)
+    env = result.get("sweep_environment", {})
+    fig.suptitle("Scoreboard: agreement and FK speed of every installed library\n"
+                 + _env_line(env), fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def write_scoreboard_figure(result: dict, path) -> Path:
+    """``scoreboard.png`` (atomically) from :func:`~.scoreboard.write`'s result."""
+    return _save(scoreboard_figure(result), Path(path))
 
 
 def write_all(results) -> list[Path]:

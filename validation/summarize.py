@@ -157,6 +157,8 @@ _SECTIONS = (
     ("second_order.md", None, ("## Worst error per quantity",)),
     ("closed_loops.md", None, ()),
     ("benchmark_closed_loops.md", None, ()),
+    # validation/scoreboard.py: every installed library's agreement and FK speed.
+    ("scoreboard.md", None, ("## The table",)),
 )
 
 

@@ -120,9 +120,16 @@ def _import_class(target: str, spec: str):
     return obj
 
 
+#: Built-in peers that ``all`` leaves out, each for a measured reason; name them to run them.
+#: mjx: XLA compiles every model's batched FK anew on the CPU, 220 s for panda's first
+#: batch of 256 and 96 s per call after it (about 1 s on ur5), which would put hours into
+#: ``make validate``'s all-peers sweep (docs/peers.md, "mjx").
+OPT_IN = ("mjx",)
+
+
 def installed_peers() -> list[str]:
     """Every built-in peer whose library is installed (found without importing it), in
-    :data:`BUILTIN` order: what ``--peers all`` means."""
+    :data:`BUILTIN` order, less :data:`OPT_IN`: what ``--peers all`` means."""
     import importlib.util
 
     def found(module):
@@ -130,7 +137,7 @@ def installed_peers() -> list[str]:
             return importlib.util.find_spec(module) is not None
         except (ImportError, ValueError):  # a parent package missing
             return False
-    return [p for p in PEERS if found(PEER_MODULES[p])]
+    return [p for p in PEERS if p not in OPT_IN and found(PEER_MODULES[p])]
 
 
 def expand_all(peers) -> list[str]:

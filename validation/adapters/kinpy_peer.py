@@ -97,13 +97,16 @@ class KinpyAdapter(FromLocalWorldAligned, Adapter):
 
     def _jacobian_lwa(self, Q, frame):
         J = np.zeros((Q.shape[0], 6, self.nv))
-        T = self.fk(Q, [frame])[:, 0]
         if frame == self.root:
-            return J, T
+            return J, np.tile(np.eye(4), (Q.shape[0], 1, 1))
         serial, cols, qcols = self._serial_chain(frame)
-        if len(cols):
-            for n, q in enumerate(Q):
-                J[n][:, cols] = serial.jacobian(list(q[qcols]))
+        T = np.empty((Q.shape[0], 4, 4))
+        for n, q in enumerate(Q):
+            th = list(q[qcols])
+            t = serial.forward_kinematics(th)  # the frame's chain only, not the whole tree
+            T[n] = _wxyz_pos_to_matrix(t.rot, t.pos)
+            if len(cols):
+                J[n][:, cols] = serial.jacobian(th)
         return J, T
 
     def native_loops(self, frames, end_effector) -> dict:

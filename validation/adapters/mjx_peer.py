@@ -57,18 +57,36 @@ class MjxAdapter(MujocoAdapter):
             jacp, jacr = mjx.jac(mx, d, d.xpos[body], body)
             return d.xpos[body], d.xmat[body], jnp.concatenate([jacp.T, jacr.T])
 
+        def kin_jac_all(qpos):  # every body's Jacobian at once: the harness asks for each frame
+            d = mjx.com_pos(mx, mjx.kinematics(mx, dx.replace(qpos=qpos)))
+
+            def one(body):
+                jacp, jacr = mjx.jac(mx, d, d.xpos[body], body)
+                return jnp.concatenate([jacp.T, jacr.T])
+            return d.xpos, d.xmat, jax.vmap(one)(jnp.arange(mx.nbody))
+
         self._kin = jax.jit(jax.vmap(kin))
         self._kin_jac = jax.jit(jax.vmap(kin_jac, in_axes=(0, None)))
+        self._kin_jac_all = jax.jit(jax.vmap(kin_jac_all))
+        self._all_key, self._all = None, None
+
+    #: Batches are padded to a multiple of this many rows (the harness's chunk): a jitted
+    #: function compiles once per shape, tens of seconds each.
+    PAD = 256
 
     def qpos(self, Q) -> np.ndarray:
-        """Canonical ``Q`` -> MuJoCo ``qpos`` rows ``(N, nq_mujoco)``."""
-        return np.stack([self.mj_q(q) for q in self._check_Q(Q)]) if len(Q) else np.zeros((0, self.model.nq))
+        """Canonical ``Q`` -> MuJoCo ``qpos`` rows ``(N', nq_mujoco)``, ``N'`` the next
+        multiple of :attr:`PAD` (rows past ``N`` repeat the first; callers slice)."""
+        Q = self._check_Q(Q)
+        rows = [self.mj_q(q) for q in Q] or [self.model.qpos0.copy()]
+        pad = -len(rows) % self.PAD
+        return np.stack(rows + [rows[0]] * pad)
 
     def fk(self, Q, frames):
         Q = self._check_Q(Q)
         self._check_frames(frames)
         bodies = [self.body_id(f) for f in frames]
-        xpos, xmat = (np.asarray(a) for a in self._kin(self.jax.numpy.asarray(self.qpos(Q))))
+        xpos, xmat = (np.asarray(a)[:Q.shape[0]] for a in self._kin(self.jax.numpy.asarray(self.qpos(Q))))
         out = np.tile(np.eye(4), (Q.shape[0], len(bodies), 1, 1))
         out[:, :, :3, :3] = xmat[:, bodies].reshape(Q.shape[0], len(bodies), 3, 3)
         out[:, :, :3, 3] = xpos[:, bodies]
@@ -82,13 +100,18 @@ class MjxAdapter(MujocoAdapter):
         if self.model.nv == 0 or b == 0:
             poses[:] = self.fk(Q, [frame])[:, 0]
             return out, poses
-        p, R, J = (np.asarray(a) for a in self._kin_jac(self.jax.numpy.asarray(qpos), b))
+        key = (Q.shape, Q.tobytes())
+        if key != self._all_key:  # one call per batch for every body (kin_jac_all)
+            self._all = [np.asarray(a)[:N] for a in self._kin_jac_all(self.jax.numpy.asarray(qpos))]
+            self._all_key = key
+        xpos, xmat, J_all = self._all
+        p, R, J = xpos[:, b], xmat[:, b], J_all[:, b]
         poses[:, :3, :3], poses[:, :3, 3] = R.reshape(N, 3, 3), p
         cols, free, planar = self._columns()
         J = J[:, :, cols]
         m = self.model
         for c, i in free:  # as MujocoAdapter: free linear velocity in the body's axes
-            R_body = np.asarray(self._kin(self.jax.numpy.asarray(qpos))[1])[:, m.jnt_bodyid[i]].reshape(N, 3, 3)
+            R_body = np.asarray(self._kin(self.jax.numpy.asarray(qpos))[1])[:N, m.jnt_bodyid[i]].reshape(N, 3, 3)
             J[:, :, c:c + 3] = J[:, :, c:c + 3] @ R_body
         for c, k in planar:
             ct, st = np.cos(Q[:, k]), np.sin(Q[:, k])
@@ -102,8 +125,8 @@ class MjxAdapter(MujocoAdapter):
         results blocked on."""
         jnp, b = self.jax.numpy, self.body_id(end_effector)
 
-        def prepare(Q):
-            return jnp.asarray(self.qpos(Q))
+        def prepare(Q):  # unpadded: the batch as given
+            return jnp.asarray(np.stack([self.mj_q(q) for q in self._check_Q(Q)]))
 
         def fk(P):
             self.jax.block_until_ready(self._kin(P))
