@@ -56,8 +56,9 @@ validate: $(STAMP) $(CORPUS_STAMP) $(PEERS_STAMP)
 	# Every installed peer on every robot; its exit code flags the libraries' own defects
 	# (yourdfpy's), which the scoreboard attributes: the scoreboard fails on an unattributed one.
 	$(FS) validate --robots all --configs 100 --peers all --jobs 2 --out results/scoreboard || true
-	$(PY) -m finite_screw.validation.scoreboard --out results --sweep results/scoreboard
-	$(PY) -m finite_screw.validation.summarize
+	# The summary is written either way; the scoreboard's exit status is validate's.
+	$(PY) -m finite_screw.validation.scoreboard --out results --sweep results/scoreboard; \
+	  status=$$?; $(PY) -m finite_screw.validation.summarize; exit $$status
 
 bench: $(STAMP) $(PEERS_STAMP)
 	$(FS) bench --out results
