@@ -45,9 +45,11 @@ class UrdfTree:
         return out
 
 
-def read_tree(path, system: str, *, kinds=("revolute", "continuous", "prismatic")) -> UrdfTree:
+def read_tree(path, system: str, *, kinds=("revolute", "continuous", "prismatic"),
+              refuse_mimic: bool = False) -> UrdfTree:
     """Read ``path`` (a URDF) for ``system``; :class:`Unsupported` for another format,
-    several roots, or a moving joint whose kind is not in ``kinds``."""
+    several roots, a moving joint whose kind is not in ``kinds``, or, with
+    ``refuse_mimic`` (a library that ignores ``<mimic>``, asked to follow it), followers."""
     fmt = file_format(path)
     if fmt != "urdf":
         raise Unsupported(f"{system} reads URDF only, not {fmt}")
@@ -68,6 +70,8 @@ def read_tree(path, system: str, *, kinds=("revolute", "continuous", "prismatic"
     if len(tree.roots) != 1:
         raise Unsupported(f"{system} needs one root link, this URDF has {tree.roots}")
     tree.followers = urdf_mimic_joints(path)
+    if refuse_mimic and tree.followers:
+        raise Unsupported(f"{system} ignores <mimic> ({len(tree.followers)} followers would be independent joints)")
     return tree
 
 

@@ -21,7 +21,7 @@ import warnings
 
 import numpy as np
 
-from .base import Adapter, Unsupported, import_peer
+from .base import Adapter, import_peer
 from ._urdf_tree import kinematics_file, read_tree
 
 __all__ = ["IkpyAdapter"]
@@ -39,9 +39,7 @@ class IkpyAdapter(Adapter):
 
     def __init__(self, path, *, mimic: bool, joint_names=None):
         chain_mod = import_peer("ikpy.chain", EXTRA)
-        tree = read_tree(path, self.name)
-        if mimic and tree.followers:
-            raise Unsupported(f"ikpy ignores <mimic> ({len(tree.followers)} followers)")
+        tree = read_tree(path, self.name, refuse_mimic=mimic)
         self._adopt_order(tree.moving(mimic=False), joint_names)
         self.root = tree.root
         self.frame_names = [tree.root] + [lk for lk in tree.links if lk != tree.root]

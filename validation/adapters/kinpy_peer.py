@@ -56,9 +56,7 @@ class KinpyAdapter(FromLocalWorldAligned, Adapter):
 
     def __init__(self, path, *, mimic: bool, joint_names=None):
         kp = self.kp = import_peer("kinpy", EXTRA)
-        tree = read_tree(path, self.name)
-        if mimic and tree.followers:
-            raise Unsupported(f"kinpy ignores <mimic> ({len(tree.followers)} followers)")
+        tree = read_tree(path, self.name, refuse_mimic=mimic)
         no_axis = missing_axes(path)
         if no_axis:
             raise Unsupported(f"kinpy turns a joint without <axis> about z, URDF says x: {no_axis[:3]}")

@@ -41,12 +41,7 @@ class PybulletAdapter(FromLocalWorldAligned, Adapter):
 
     def __init__(self, path, *, mimic: bool, joint_names=None):
         p = self.p = import_peer("pybullet", EXTRA)
-        tree = read_tree(path, self.name)
-        if mimic and tree.followers:
-            from .base import Unsupported
-
-            raise Unsupported(f"pybullet ignores <mimic> ({len(tree.followers)} followers are "
-                              "independent joints)")
+        tree = read_tree(path, self.name, refuse_mimic=mimic)
         self.client = p.connect(p.DIRECT)
         tmp = kinematics_file(path)
         try:

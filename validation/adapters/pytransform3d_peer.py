@@ -21,7 +21,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from .base import Adapter, Unsupported, import_peer, urdf_kinematics_xml
+from .base import Adapter, import_peer, urdf_kinematics_xml
 from ._urdf_tree import read_tree
 
 __all__ = ["Pytransform3dAdapter"]
@@ -39,9 +39,7 @@ class Pytransform3dAdapter(Adapter):
 
     def __init__(self, path, *, mimic: bool, joint_names=None):
         urdf = import_peer("pytransform3d.urdf", EXTRA)
-        tree = read_tree(path, self.name)
-        if mimic and tree.followers:
-            raise Unsupported(f"pytransform3d ignores <mimic> ({len(tree.followers)} followers)")
+        tree = read_tree(path, self.name, refuse_mimic=mimic)
         # strict_check=False: it would otherwise reject rotations that are orthonormal
         # only to ~1e-6 (its check), which URDF rpy never produces; the numbers are the same.
         self.tm = urdf.UrdfTransformManager(strict_check=False, check=False)

@@ -25,7 +25,7 @@ import warnings
 
 import numpy as np
 
-from .base import Adapter, FromLocalWorldAligned, Unsupported, import_peer
+from .base import Adapter, FromLocalWorldAligned, import_peer
 from ._urdf_tree import kinematics_file, read_tree
 
 __all__ = ["RoboticstoolboxAdapter"]
@@ -43,9 +43,7 @@ class RoboticstoolboxAdapter(FromLocalWorldAligned, Adapter):
 
     def __init__(self, path, *, mimic: bool, joint_names=None):
         rtb = self.rtb = import_peer("roboticstoolbox", EXTRA)
-        tree = read_tree(path, self.name)
-        if mimic and tree.followers:
-            raise Unsupported(f"roboticstoolbox ignores <mimic> ({len(tree.followers)} followers)")
+        tree = read_tree(path, self.name, refuse_mimic=mimic)
         tmp = kinematics_file(path)
         try:
             with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
