@@ -62,7 +62,7 @@ except ImportError:  # pragma: no cover - exercised only without torch
     ) from None
 
 from .errors import InvalidInputError
-from .evaluators.torch import TorchConstants
+from .evaluators.torch import TorchConstants, as_tensor
 from .evaluators.torch import second_order as so
 from .evaluators.torch.grad import gradient_rows, stacked_gradient_rows
 from .model import FIXED, ONE_DOF, check_reference
@@ -178,13 +178,7 @@ class TorchRobot:
         on the plain path, and on the fast path by the compiled kernels, which
         scan ``q`` anyway (a refusal is then reported by ``_check_values``),
         where a torch-side scan too would be one more reduction per call."""
-        if not torch.is_tensor(q):
-            try:
-                q = torch.as_tensor(np.asarray(q, dtype=np.float64))
-            except (TypeError, ValueError) as exc:
-                raise InvalidInputError(f"{name}: cannot convert to a float array ({exc})") from None
-        if q.ndim < 1 or q.shape[-1] != self.nq:
-            raise InvalidInputError(f"{name}: expected shape (..., {self.nq}), got {tuple(q.shape)}")
+        q = as_tensor(q, name, self.nq)
         if q.dtype != self.dtype or q.device != self.device:
             if not (q.dtype.is_floating_point or q.dtype in (torch.int32, torch.int64, torch.bool)):
                 raise InvalidInputError(f"{name}: expected a real tensor, got dtype {q.dtype}")

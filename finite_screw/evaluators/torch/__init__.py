@@ -9,6 +9,6 @@ and :class:`Plan`, the nodes one evaluation visits), ``second_order``, and
 product).
 """
 
-from .first_order import Plan, TorchConstants
+from .first_order import Plan, TorchConstants, as_tensor
 
-__all__ = ["Plan", "TorchConstants"]
+__all__ = ["Plan", "TorchConstants", "as_tensor"]

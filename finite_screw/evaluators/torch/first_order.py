@@ -40,13 +40,29 @@ from functools import lru_cache
 import numpy as np
 import torch
 
+from ...errors import InvalidInputError
 from ...homogeneous import product as _product
 from ...model import BALL, BASIS, FIXED, FLOATING, ONE_DOF, PLANAR, PRISMATIC, WIDTHS, Model
 from ...screw import FiniteScrew
 from .algebra import normalize, product
 from .joints import MOTIONS, ONE_DOF_U
 
-__all__ = ["TorchConstants", "Plan"]
+__all__ = ["TorchConstants", "Plan", "as_tensor"]
+
+
+def as_tensor(x, name: str, width: int) -> torch.Tensor:
+    """``x`` as a tensor of shape ``(..., width)`` (a tensor as it is, anything
+    else through a float64 array), its dtype and device not yet changed;
+    InvalidInputError naming ``name`` otherwise. The one shape check of the
+    torch paths' ``q``, ``v`` and ``a``."""
+    if not torch.is_tensor(x):
+        try:
+            x = torch.as_tensor(np.asarray(x, dtype=np.float64))
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(f"{name}: cannot convert to a float array ({exc})") from None
+    if x.ndim < 1 or x.shape[-1] != width:
+        raise InvalidInputError(f"{name}: expected shape (..., {width}), got {tuple(x.shape)}")
+    return x
 
 MULTI = (FLOATING, PLANAR, BALL)
 

@@ -31,6 +31,7 @@ from ...model import BASIS, FIXED, ONE_DOF, WIDTHS, Model, check_reference
 from ...screw import FiniteScrew
 from ..frame_columns import FrameColumns
 from .algebra import adjoint, adjoint_inverse, bracket, cross, normalize, pose, product, shift_to
+from .first_order import as_tensor
 from .joints import MOTIONS, ONE_DOF_SCREWS
 
 __all__ = [
@@ -211,14 +212,7 @@ def check(tr, reference, **arrays) -> list[torch.Tensor]:
         if name == "q":
             out[name] = tr.check_q(x)
             continue
-        if not torch.is_tensor(x):
-            try:
-                x = torch.as_tensor(np.asarray(x, dtype=np.float64))
-            except (TypeError, ValueError) as exc:
-                raise InvalidInputError(f"{name}: cannot convert to a float array ({exc})") from None
-        if x.ndim < 1 or x.shape[-1] != tr.nv:
-            raise InvalidInputError(f"{name}: expected shape (..., {tr.nv}), got {tuple(x.shape)}")
-        x = x.to(dtype=tr.dtype, device=tr.device)
+        x = as_tensor(x, name, tr.nv).to(dtype=tr.dtype, device=tr.device)
         check_finite(x, name)
         out[name] = x
     try:
