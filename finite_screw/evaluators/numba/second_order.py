@@ -113,6 +113,24 @@ def _velocities(C, v, col_v, last, Vp, Vf, cum):
 
 
 
+@_jit
+def _column_scratch(P, n_nodes):
+    """A batch kernel's scratch for ``_frame_columns``: ``C (P, 6)``, ``H8
+    (n_nodes, 8)``, the frame's ``R (3, 3)`` and ``p (3)``, and a twist ``x (6)``."""
+    return np.empty((P, 6)), np.empty((n_nodes, 8)), np.empty((3, 3)), np.empty(3), np.empty(6)
+
+
+@_jit
+def _frame_columns(b, Q, P_, nodes, kind, qi, col_node, col_basis, col_v, Mf, poly, Jw, Tf, ref, C, H8, R, p):
+    """Configuration ``b``'s path columns ``C`` and the frame's pose ``(R, p)``:
+    read off the lane-blocked world Jacobian ``Jw`` and poses ``Tf`` where the
+    caller computed them (``Jw`` not empty), else computed here."""
+    if Jw.shape[0] != 0:
+        _take_columns(Jw[b], Tf, b, col_v, C, R, p, ref != 0)
+    else:
+        _columns(Q[b], P_, nodes, kind, qi, col_node, col_basis, Mf, C, H8, R, p, poly, ref != 0)
+
+
 # ---------------------------------------------------------------------- batch kernels
 
 
@@ -121,22 +139,14 @@ def _jdot_kernel(Q, Vel, ref, P_, nodes, kind, qi, col_node, col_basis, col_v, l
     B = Q.shape[0]
     P = col_node.shape[0]
     nv = out.shape[2]
-    C = np.empty((P, 6))
-    H8, cum = np.empty((nodes.shape[0], 8)), np.empty((P, 6))
-    Vp = np.empty((P, 6))
-    Vf = np.empty(6)
-    R = np.empty((3, 3))
-    p = np.empty(3)
+    C, H8, R, p, x = _column_scratch(P, nodes.shape[0])
+    cum, Vp, Vf = np.empty((P, 6)), np.empty((P, 6)), np.empty(6)
     Js = np.empty((nv, 6))
     Jd = np.empty((nv, 6))
-    x = np.empty(6)
     y = np.empty(6)
     pd = np.empty(3)
     for b in range(B):
-        if Jw.shape[0] != 0:
-            _take_columns(Jw[b], Tf, b, col_v, C, R, p, ref != 0)
-        else:
-            _columns(Q[b], P_, nodes, kind, qi, col_node, col_basis, Mf, C, H8, R, p, poly, ref != 0)
+        _frame_columns(b, Q, P_, nodes, kind, qi, col_node, col_basis, col_v, Mf, poly, Jw, Tf, ref, C, H8, R, p)
         _velocities(C, Vel[b], col_v, last, Vp, Vf, cum)
         if ref == 0:  # world: each column's V_p x c_p straight into the output
             out[b, :, :] = 0.0
@@ -184,21 +194,11 @@ def _acc_kernel(Q, Vel, Acc, ref, classical, P_, nodes, kind, qi, col_node, col_
                 out):
     B = Q.shape[0]
     P = col_node.shape[0]
-    C = np.empty((P, 6))
-    H8, cum = np.empty((nodes.shape[0], 8)), np.empty((P, 6))
-    Vp = np.empty((P, 6))
-    Vf = np.empty(6)
-    A = np.empty(6)
-    R = np.empty((3, 3))
-    p = np.empty(3)
-    x = np.empty(6)
-    Vr = np.empty(6)
-    Ar = np.empty(6)
+    C, H8, R, p, x = _column_scratch(P, nodes.shape[0])
+    cum, Vp, Vf = np.empty((P, 6)), np.empty((P, 6)), np.empty(6)
+    A, Vr, Ar = np.empty(6), np.empty(6), np.empty(6)
     for b in range(B):
-        if Jw.shape[0] != 0:
-            _take_columns(Jw[b], Tf, b, col_v, C, R, p, ref != 0)
-        else:
-            _columns(Q[b], P_, nodes, kind, qi, col_node, col_basis, Mf, C, H8, R, p, poly, ref != 0)
+        _frame_columns(b, Q, P_, nodes, kind, qi, col_node, col_basis, col_v, Mf, poly, Jw, Tf, ref, C, H8, R, p)
         _velocities(C, Vel[b], col_v, last, Vp, Vf, cum)
         A[:] = 0.0
         for c in range(P):
@@ -229,19 +229,12 @@ def _hessian_kernel(Q, ref, P_, nodes, kind, qi, col_node, col_basis, col_v, Mf,
     B = Q.shape[0]
     P = col_node.shape[0]
     nv = out.shape[2]
-    C = np.empty((P, 6))
-    H8, cum = np.empty((nodes.shape[0], 8)), np.empty((P, 6))
-    R = np.empty((3, 3))
-    p = np.empty(3)
+    C, H8, R, p, x = _column_scratch(P, nodes.shape[0])
     H = np.empty((nv, nv, 6))
     Js = np.empty((nv, 6))
-    x = np.empty(6)
     y = np.empty(6)
     for b in range(B):
-        if Jw.shape[0] != 0:
-            _take_columns(Jw[b], Tf, b, col_v, C, R, p, ref != 0)
-        else:
-            _columns(Q[b], P_, nodes, kind, qi, col_node, col_basis, Mf, C, H8, R, p, poly, ref != 0)
+        _frame_columns(b, Q, P_, nodes, kind, qi, col_node, col_basis, col_v, Mf, poly, Jw, Tf, ref, C, H8, R, p)
         H[:, :, :] = 0.0
         Js[:, :] = 0.0
         for c in range(P):
