@@ -203,18 +203,7 @@ class PseudoInverseIK(InverseKinematics):
             m = m.reshape(-1, K, 4, 4)
         x = m.detach().to("cpu", torch.float64).numpy()
         T, _ = _ik.check_frame_targets(x, K, False, "target_poses")
-        M = len(T)
-        q0 = self._initial_configs(M)
-        chain = self.chain
-        if torch.device(self.device).type == "cpu":
-            result = _ik.solve_ik(chain.robot, self.frames, T, q_init=q0.detach().to(torch.float64).numpy(),
-                                  fixed=self.fixed, **options)
-        else:
-            result = _ik.solve_ik_torch(chain._torch, self.frames, torch.as_tensor(T), q_init=q0, fixed=self.fixed,
-                                        **options)
-        sol = IKSolution(self.dof, M, self.num_retries, self.pos_tolerance, self.rot_tolerance,
-                         device=self.device, dtype=self.dtype)
-        return sol._fill(result)
+        return self._run(self.frames, T, options)
 
     def solve(self, target_poses: Transform3d) -> IKSolution:
         """Solve for every target pose ``(M, 4, 4)`` (a ``Transform3d``, or a
@@ -228,15 +217,19 @@ class PseudoInverseIK(InverseKinematics):
         if m.ndim != 3 or m.shape[1:] != (4, 4):
             raise InvalidInputError(f"target_poses: expected (M, 4, 4) matrices, got {tuple(m.shape)}")
         T = _ik.check_targets(m.detach().to("cpu", torch.float64).numpy(), "target_poses")
+        return self._run(self.chain._end, T, self._options())
+
+    def _run(self, frames, T, options: dict) -> IKSolution:
+        """Solve for the checked targets ``T`` of ``frames`` from this solver's
+        initial configurations: on the CPU the compiled solver, elsewhere the torch one."""
         M = len(T)
         q0 = self._initial_configs(M)
-        options = self._options()
         chain = self.chain
         if torch.device(self.device).type == "cpu":
-            result = _ik.solve_ik(chain.robot, chain._end, T, q_init=q0.detach().to(torch.float64).numpy(),
+            result = _ik.solve_ik(chain.robot, frames, T, q_init=q0.detach().to(torch.float64).numpy(),
                                   fixed=self.fixed, **options)
         else:
-            result = _ik.solve_ik_torch(chain._torch, chain._end, torch.as_tensor(T), q_init=q0, fixed=self.fixed,
+            result = _ik.solve_ik_torch(chain._torch, frames, torch.as_tensor(T), q_init=q0, fixed=self.fixed,
                                         **options)
         sol = IKSolution(self.dof, M, self.num_retries, self.pos_tolerance, self.rot_tolerance,
                          device=self.device, dtype=self.dtype)
