@@ -399,7 +399,9 @@ def benchmark_figure(core: dict | None, second: dict | None = None, ik: dict | N
                    color=[color.get(b["status"], "0.65") for b in bars])
         hi = max([b["ratio"] for b in bars] + [b["target"] or 1 for b in bars])
         for b in bars:
-            right.text(b["ratio"] * 1.06, b["y"], f"{b['ratio']:.1f}x" + ("" if b["target"] else "  (no target)"),
+            # Right of the bar and of its target line, which would strike a label between them.
+            right.text(max(b["ratio"], b["target"] or 0) * 1.06, b["y"],
+                       f"{b['ratio']:.1f}x" + ("" if b["target"] else "  (no target)"),
                        va="center", fontsize=8, bbox={"facecolor": "white", "edgecolor": "none", "pad": 0.6})
             if b["target"]:
                 right.vlines(b["target"], b["y"] - 0.48, b["y"] + 0.48, color="black", lw=2.2, zorder=4)
