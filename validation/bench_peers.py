@@ -163,7 +163,9 @@ def markdown(report: dict) -> str:
              f"repeats, seed 0; {env['date_utc']}; `{env['command']}`; runtime {env['runtime_s']} s.",
              "", "Rows named `(adapter)` are timed through the adapter protocol (what the agreement "
              "tables call: every frame's pose; the end effector's `local_world_aligned` Jacobian), "
-             "the others are the library's own loop without conversions. `ratio` is the median over "
+             "the others are the library's own loop without conversions (a peer's FK loop computes into "
+             "its own data and reads no pose out; finite-screw's calls return every frame's pose). "
+             "`ratio` is the median over "
              "repeats of (row / finite-screw (adapter)) in the same repeat: > 1 means finite-screw "
              "is faster. The machine is shared: trust ratios over absolute times.", ""]
     for quantity in ("fk", "jacobian"):

@@ -276,7 +276,10 @@ def render(rows: list[dict], times: dict, env: dict, sweep_env: dict, corpus: li
              f"FK speed: the fastest of the library's own FK loops and its adapter, on {times.get('_robot')} "
              f"({times.get('_frames')} frames), per batch: the median of alternating rounds (every library "
              "once a round); ratios are the medians of the per-round ratios to finite-screw's and Pinocchio's "
-             "fastest path (> 1: the library is slower). The machine is shared: trust the ratios over the times.", "",
+             "fastest path (> 1: the library is slower). A library's own loop computes FK into its own data "
+             "and reads no pose out, while finite-screw's calls return every frame's pose (the core "
+             "benchmark's Pinocchio row reads one pose a configuration: [benchmark.md](benchmark.md)). The "
+             "machine is shared: trust the ratios over the times.", "",
              "| library | version | formats | Jacobians | mimic | tolerance | URDFs loaded | agreeing | "
              "worst FK pos (m) | worst FK rot (rad) | worst Jacobian | FK batch 1 | vs fs / pin | "
              "FK batch 1000 | vs fs / pin |",
