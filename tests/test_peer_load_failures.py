@@ -1,5 +1,5 @@
 """Load failures of the peers (validation/defects_load.py, docs/peers.md): the probes of
-Pinocchio's, pytorch-kinematics', Drake's and roboticstoolbox's refusals, and the
+Pinocchio's, urdf_parser_py's (pytorch-kinematics and kinpy), Drake's and roboticstoolbox's refusals, and the
 predicates that decide which robots' files have each feature, on hand-written URDFs."""
 
 from __future__ import annotations
@@ -60,36 +60,44 @@ def test_pinocchio_refuses_a_mimic_of_a_missing_joint_with_the_same_error():
         pin.buildModelFromXML(text, True)
 
 
-# --- pytorch-kinematics ------------------------------------------------------------
+# --- urdf_parser_py, as pytorch-kinematics and kinpy vendor it -----------------------
+# The same parser in both packages, so each probe runs on both.
+URDF_PARSER_PY = pytest.mark.parametrize("package", ["pytorch_kinematics", "kinpy"])
 
-def test_pytorch_kinematics_finds_no_root_link_without_joints():
-    pk = need("pytorch_kinematics")
+
+@URDF_PARSER_PY
+def test_urdf_parser_py_finds_no_root_link_without_joints(package):
+    lib = need(package)
     # the root link is found only as the parent of a joint; one_link.urdf has no joint
     with pytest.raises(UnboundLocalError, match="root_link"):
-        pk.build_chain_from_urdf((PROBES / "one_link.urdf").read_text())
+        lib.build_chain_from_urdf((PROBES / "one_link.urdf").read_text())
 
 
-def test_pytorch_kinematics_refuses_a_texture_without_filename():
-    pk = need("pytorch_kinematics")
+@URDF_PARSER_PY
+def test_urdf_parser_py_refuses_a_texture_without_filename(package):
+    lib = need(package)
     text = (PROBES / "texture_without_filename.urdf").read_text()
     with pytest.raises(Exception, match=r"texture:\s*Required attribute not set in XML: filename"):
-        pk.build_chain_from_urdf(text)
+        lib.build_chain_from_urdf(text)
     # inside a <visual> too (icub), unlike the adapters that strip the visuals
     visual = ('<link name="base"><visual><geometry><box size="1 1 1"/></geometry><material name="grey">'
               '<texture/><color rgba="0.5 0.5 0.5 1"/></material></visual></link>')
     no_top = re.sub(r"<material name=\"grey\">.*?</material>", "", text, flags=re.S)
     with pytest.raises(Exception, match=r"visual\[1\]/material\[@name='grey'\]/texture"):
-        pk.build_chain_from_urdf(no_top.replace('<link name="base"/>', visual))
-    assert pk.build_chain_from_urdf(no_top).get_joint_parameter_names() == ["hinge"]
+        lib.build_chain_from_urdf(no_top.replace('<link name="base"/>', visual))
+    # the same file without the <texture/> loads: nothing else in it is refused
+    assert lib.build_chain_from_urdf(no_top).get_joint_parameter_names() == ["hinge"]
+    assert lib.build_chain_from_urdf(text.replace("<texture/>", "")).get_joint_parameter_names() == ["hinge"]
 
 
-def test_pytorch_kinematics_refuses_a_pr2_wrist_transmission():
-    pk = need("pytorch_kinematics")
+@URDF_PARSER_PY
+def test_urdf_parser_py_refuses_a_pr2_wrist_transmission(package):
+    lib = need(package)
     text = (PROBES / "pr2_wrist_transmission.urdf").read_text()
     with pytest.raises(Exception, match=r"(?s)transmission\[@name='wrist_trans'\].*Required element not set in XML: type"):
-        pk.build_chain_from_urdf(text)
+        lib.build_chain_from_urdf(text)
     start, end = text.index("<transmission name="), text.index("</transmission>") + len("</transmission>")
-    assert pk.build_chain_from_urdf(text[:start] + text[end:]).get_joint_parameter_names() == ["flex_joint", "roll_joint"]
+    assert lib.build_chain_from_urdf(text[:start] + text[end:]).get_joint_parameter_names() == ["flex_joint", "roll_joint"]
 
 
 def test_the_reference_parser_reads_the_library_fault_probes():

@@ -43,29 +43,5 @@ def test_adapter_agrees_with_pinocchio_fk_and_every_jacobian():
     assert fk < 1e-10 and jac < 1e-9
 
 
-# Load failures (validation/defects_load.py): valid URDFs kinpy cannot read.
-
-def test_a_urdf_without_joints_has_no_root_link():
-    kinpy = need("kinpy")
-    # the root link is found only as the parent of a joint, and one_link.urdf has no joint
-    with pytest.raises(UnboundLocalError, match="root_link"):
-        kinpy.build_chain_from_urdf((PROBES / "one_link.urdf").read_text())
-
-
-def test_a_texture_without_filename_is_refused():
-    kinpy = need("kinpy")
-    text = (PROBES / "texture_without_filename.urdf").read_text()
-    with pytest.raises(Exception, match=r"texture:\s*Required attribute not set in XML: filename"):
-        kinpy.build_chain_from_urdf(text)
-    # the same file without the <texture/> loads: nothing else in it is refused
-    chain = kinpy.build_chain_from_urdf(text.replace("<texture/>", ""))
-    assert chain.get_joint_parameter_names() == ["hinge"]
-
-
-def test_a_pr2_wrist_transmission_is_refused():
-    kinpy = need("kinpy")
-    text = (PROBES / "pr2_wrist_transmission.urdf").read_text()
-    with pytest.raises(Exception, match=r"(?s)transmission\[@name='wrist_trans'\].*Required element not set in XML: type"):
-        kinpy.build_chain_from_urdf(text)
-    start, end = text.index("<transmission name="), text.index("</transmission>") + len("</transmission>")
-    assert kinpy.build_chain_from_urdf(text[:start] + text[end:]).get_joint_parameter_names() == ["flex_joint", "roll_joint"]
+# Load failures (validation/defects_load.py): kinpy's vendored urdf_parser_py is pytorch-kinematics',
+# and tests/test_peer_load_failures.py probes both.

@@ -199,21 +199,21 @@ LOAD_FAILURES: dict[str, list[dict]] = {
     "pytorch-kinematics": [
         {**_EMPTY, "match": r"UnboundLocalError: .*'root_link'"},
         {**_NO_JOINTS, "file": _PROBES + "one_link.urdf",
-         "probe": "tests/test_peer_load_failures.py::test_pytorch_kinematics_finds_no_root_link_without_joints"},
+         "probe": "tests/test_peer_load_failures.py::test_urdf_parser_py_finds_no_root_link_without_joints"},
         {**_TEXTURE, "applies": lambda p: bool(textures_without_filename(p)),
          "file": _PROBES + "texture_without_filename.urdf",
-         "probe": "tests/test_peer_load_failures.py::test_pytorch_kinematics_refuses_a_texture_without_filename"},
+         "probe": "tests/test_peer_load_failures.py::test_urdf_parser_py_refuses_a_texture_without_filename"},
         {**_PR2_TRANSMISSION,
-         "probe": "tests/test_peer_load_failures.py::test_pytorch_kinematics_refuses_a_pr2_wrist_transmission"},
+         "probe": "tests/test_peer_load_failures.py::test_urdf_parser_py_refuses_a_pr2_wrist_transmission"},
     ],
     "kinpy": [
         {**_NO_JOINTS, "file": _PROBES + "one_link.urdf",
-         "probe": "tests/test_peers_kinpy.py::test_a_urdf_without_joints_has_no_root_link"},
+         "probe": "tests/test_peer_load_failures.py::test_urdf_parser_py_finds_no_root_link_without_joints"},
         # the adapter hands kinpy base.urdf_kinematics_xml, without the <visual> materials
         {**_TEXTURE, "applies": lambda p: bool(textures_without_filename(p, robot_level=True)),
          "file": _PROBES + "texture_without_filename.urdf",
-         "probe": "tests/test_peers_kinpy.py::test_a_texture_without_filename_is_refused"},
-        {**_PR2_TRANSMISSION, "probe": "tests/test_peers_kinpy.py::test_a_pr2_wrist_transmission_is_refused"},
+         "probe": "tests/test_peer_load_failures.py::test_urdf_parser_py_refuses_a_texture_without_filename"},
+        {**_PR2_TRANSMISSION, "probe": "tests/test_peer_load_failures.py::test_urdf_parser_py_refuses_a_pr2_wrist_transmission"},
     ],
     "pybullet": [
         {"match": r"getLinkState failed", "applies": lambda p: number_of_joints(p) >= 128, "fault": "library",
