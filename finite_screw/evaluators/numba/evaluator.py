@@ -158,8 +158,8 @@ class NumbaEvaluator:
         # The largest batch the lean calls take: small enough for no memory check.
         self._lean_fk = SMALL_RESULT_BYTES // (F * 128 or 1)
         self._lean_jacobian = SMALL_RESULT_BYTES // (6 * 8 * self.nv or 1)
-        self._lean_all = self._lean("fk", self._all, self._shape_all, self._lean_fk)  # every frame's lean call
-        self._into_all = self._lean_into("fk", self._all, self._shape_all, self._lean_fk)  # the same into out=
+        self._into_all = self._lean_into("fk", self._all, self._shape_all, self._lean_fk)  # every frame's, into out=
+        self._lean_all = self._lean("fk", self._all, self._shape_all, self._lean_fk, self._into_all)  # and without
 
     def _mode(self, B: int) -> int:
         return _BLOCKS if self.blocks and B >= BLOCK_MIN_BATCH else 0
@@ -219,17 +219,17 @@ class NumbaEvaluator:
 
     # ------------------------------------------------------------------ lean calls
 
-    def _lean(self, quantity: str, m: np.ndarray, shape_out: tuple, max_batch: int):
+    def _lean(self, quantity: str, m: np.ndarray, shape_out: tuple, max_batch: int, into):
         """``lean(q)``: the result for one configuration ``(nq,)`` or a small
         ``(B, nq)`` batch (``B <= max_batch``) of a float64 array, or None for
         anything else, or bad input: the general path then converts, checks
         and raises. The C call path (``_fastcall.Kernel``: its checks, the
-        allocation and the call in C) where built, else :meth:`_lean_into`'s
-        call, which allocates when given no ``out``."""
+        allocation and the call in C) where built, else ``into``, the same
+        plan's :meth:`_lean_into` call, which allocates when given no ``out``."""
         if self.fastcall:
             kernel = _fk_c if quantity == "fk" else _jacobian_c
             return _Kernel(kernel.address, m, self.nq, shape_out, max(max_batch, 1), BLOCK_MIN_BATCH)
-        return self._lean_into(quantity, m, shape_out, max_batch)
+        return into
 
     def _lean_into(self, quantity: str, m: np.ndarray, shape_out: tuple, max_batch: int):
         """``call(q, out=None)``: the lean call around numba's dispatcher, into a
@@ -344,8 +344,8 @@ class NumbaEvaluator:
             node = self.model.frame_node[self.model.frame_index(frame)]
             check_reference(reference)
             m = self._pack(make_plan(self.model, [node], slots=False), reference=_REF_CODE[reference])
-            hit = (m, self._lean("jacobian", m, (6, self.nv), self._lean_jacobian),
-                   self._lean_into("jacobian", m, (6, self.nv), self._lean_jacobian))
+            into = self._lean_into("jacobian", m, (6, self.nv), self._lean_jacobian)
+            hit = (m, self._lean("jacobian", m, (6, self.nv), self._lean_jacobian, into), into)
             self._jacobian_plans[key] = hit
         return hit
 
